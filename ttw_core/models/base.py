@@ -1,0 +1,310 @@
+"""The model interface shared by every vehicle model.
+
+A model is immutable: built from a parameter set plus a tuple of effects.
+Linear models are written as a *descriptor* system in the forward speed V::
+
+    E(V) x' = A(V) x + B(V) u,        x = (q, q', z)
+
+with q the generalised coordinates (``dof_names``), q' their rates and z any
+first-order states (tyre lag, added by effects). For a purely second-order
+model ``E = blkdiag(I, M)``, ``A = [[0, I], [-K, -C]]``, ``B = [[0], [F]]`` for
+``M q'' + C q' + K q = F u``. Everything is batched over speed: arrays carry a
+leading speed axis, and the explicit state matrices come from one batched
+``numpy.linalg.solve`` call.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Sequence
+
+import numpy as np
+
+from ..params.base import ParameterSet
+
+
+class SpeedError(ValueError):
+    """A forward speed outside the range where a model is defined."""
+
+
+@dataclass(frozen=True)
+class LinearSystem:
+    """A linearised model at one forward speed.
+
+    Attributes
+    ----------
+    speed_mps : forward speed [m/s].
+    state_names, state_units : names and units of the state vector x.
+    input_names, input_units : names and units of u (the steering torque [N m]).
+    A : (n, n) state matrix [1/s], ``x' = A x + B u``.
+    B : (n, m) input matrix.
+    M, C, K : (d, d) mass, damping and stiffness matrices of the second-order
+        part ``M q'' + C q' + K q = F u`` when the system is purely second order
+        (None when first-order states were added).
+    F : (d, m) input matrix of the second-order form.
+    dof_names : names of q.
+    """
+
+    speed_mps: float
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    input_names: tuple[str, ...]
+    input_units: tuple[str, ...]
+    A: np.ndarray
+    B: np.ndarray
+    dof_names: tuple[str, ...]
+    M: np.ndarray | None = None
+    C: np.ndarray | None = None
+    K: np.ndarray | None = None
+    F: np.ndarray | None = None
+
+    def state_index(self, name: str) -> int:
+        """Index of a state by name (KeyError naming it otherwise)."""
+        try:
+            return self.state_names.index(name)
+        except ValueError:
+            raise KeyError(f"unknown state {name!r}; states are {self.state_names}") from None
+
+
+@dataclass(frozen=True)
+class NonlinearSystem:
+    """A nonlinear right-hand side ``x' = f(t, x, u)`` at constant forward speed.
+
+    ``state_names`` share their names with the linear model's states wherever the
+    state is the same physical quantity, so linear and nonlinear results compare
+    by name. ``rhs(t, x, u)`` takes x of shape (n,) and u of shape (m,).
+    ``outputs(x)`` returns a dict of named physical outputs for states x of
+    shape (n, k).
+    """
+
+    speed_mps: float
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    input_names: tuple[str, ...]
+    rhs: Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+    outputs: Callable[[np.ndarray], dict[str, np.ndarray]]
+    jacobian: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None
+    initial_state: np.ndarray | None = None
+
+
+def rate_name(dof: str) -> str:
+    """Name of the rate state of a coordinate: ``'phi' -> 'phi_dot'``."""
+    return f"{dof}_dot"
+
+
+def rate_unit(unit: str) -> str:
+    return f"{unit}/s"
+
+
+def as_speed_array(speeds_mps: Any, *, name: str = "speeds_mps") -> np.ndarray:
+    """Validate speeds: finite, 1-D, non-empty. Returns a float array."""
+    v = np.atleast_1d(np.asarray(speeds_mps, dtype=float))
+    if v.ndim != 1 or v.size == 0:
+        raise SpeedError(f"{name}: expected a non-empty 1-D sequence of speeds, got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        bad = int(np.flatnonzero(~np.isfinite(v))[0])
+        raise SpeedError(f"{name}[{bad}] is not finite ({v[bad]})")
+    return v
+
+
+class Model(ABC):
+    """Base class of every vehicle model.
+
+    Subclasses set the class attributes and implement :meth:`second_order`
+    (batched M, C, K, F). Effects (``ttw_core.effects``) are applied on top by
+    :meth:`descriptor`.
+    """
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    parameter_class: ClassVar[type[ParameterSet]]
+    dof_names: ClassVar[tuple[str, ...]]
+    dof_units: ClassVar[tuple[str, ...]]
+    input_names: ClassVar[tuple[str, ...]] = ("steer_torque",)
+    input_units: ClassVar[tuple[str, ...]] = ("N m",)
+    #: Which dof is the steer angle and which the roll angle (for labels and outputs).
+    steer_dof: ClassVar[str] = "delta"
+    roll_dof: ClassVar[str] = "phi"
+
+    def __init__(self, params: ParameterSet | None = None, effects: Sequence[Any] = ()):
+        if params is None:
+            params = self.parameter_class()
+        if not isinstance(params, self.parameter_class):
+            raise TypeError(f"{self.name}: parameters must be {self.parameter_class.__name__}, got {type(params).__name__}")
+        self._params = params
+        self._effects = tuple(effects)
+        names = [e.name for e in self._effects]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{self.name}: effect names must be unique, got {names}")
+
+    # -- identity -----------------------------------------------------------------
+    @property
+    def params(self) -> ParameterSet:
+        return self._params
+
+    @property
+    def effects(self) -> tuple[Any, ...]:
+        return self._effects
+
+    def with_params(self, params: ParameterSet) -> "Model":
+        """A new model of the same kind with other parameters (models are immutable)."""
+        return type(self)(params, self._effects)
+
+    def with_effects(self, effects: Sequence[Any]) -> "Model":
+        return type(self)(self._params, tuple(effects))
+
+    def __repr__(self) -> str:
+        eff = ", ".join(e.name for e in self._effects)
+        return f"{type(self).__name__}(name={self.name!r}, effects=[{eff}])"
+
+    # -- states -------------------------------------------------------------------
+    @property
+    def extra_state_names(self) -> tuple[str, ...]:
+        """First-order states added by effects (after q and q')."""
+        out: list[str] = []
+        for eff in self._effects:
+            out.extend(getattr(eff, "extra_state_names", lambda model: ())(self))
+        return tuple(out)
+
+    @property
+    def extra_state_units(self) -> tuple[str, ...]:
+        out: list[str] = []
+        for eff in self._effects:
+            out.extend(getattr(eff, "extra_state_units", lambda model: ())(self))
+        return tuple(out)
+
+    @property
+    def all_dof_names(self) -> tuple[str, ...]:
+        """Generalised coordinates including any added by effects."""
+        out = list(self.dof_names)
+        for eff in self._effects:
+            out.extend(getattr(eff, "extra_dof_names", lambda model: ())(self))
+        return tuple(out)
+
+    @property
+    def all_dof_units(self) -> tuple[str, ...]:
+        out = list(self.dof_units)
+        for eff in self._effects:
+            out.extend(getattr(eff, "extra_dof_units", lambda model: ())(self))
+        return tuple(out)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        q = self.all_dof_names
+        return q + tuple(rate_name(n) for n in q) + self.extra_state_names
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        u = self.all_dof_units
+        return u + tuple(rate_unit(x) for x in u) + self.extra_state_units
+
+    # -- speed range --------------------------------------------------------------
+    def min_speed_mps(self) -> float:
+        """Lowest speed at which the linear model is defined (exclusive) [m/s]."""
+        return 0.0
+
+    def check_speeds(self, speeds_mps: Any, *, name: str = "speeds_mps") -> np.ndarray:
+        """Validated speed array; raises :class:`SpeedError` naming the argument."""
+        v = as_speed_array(speeds_mps, name=name)
+        vmin = self.min_speed_mps()
+        bad = np.flatnonzero(v <= vmin) if vmin > 0 else np.flatnonzero(v < 0)
+        if bad.size:
+            i = int(bad[0])
+            raise SpeedError(f"{name}[{i}] = {v[i]:.6g} m/s is outside the range of {self.name} "
+                             f"(speed must be > {vmin:.6g} m/s){self._speed_hint()}")
+        return v
+
+    def _speed_hint(self) -> str:
+        return ""
+
+    # -- linear model -------------------------------------------------------------
+    @abstractmethod
+    def second_order(self, speeds_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Batched M, C, K (each (s, d, d)) and F ((s, d, m)) of the base model (no effects)."""
+
+    def descriptor(self, speeds_mps: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Batched descriptor matrices (E, A, B) including every effect."""
+        v = self.check_speeds(speeds_mps)
+        M, C, K, F = self.second_order(v)
+        E, A, B = second_order_to_descriptor(M, C, K, F)
+        for eff in self._effects:
+            E, A, B = eff.apply_linear(self, v, E, A, B)
+        return E, A, B
+
+    def state_matrices(self, speeds_mps: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Batched explicit state matrices A (s, n, n) and B (s, n, m): ``x' = A x + B u``."""
+        E, A, B = self.descriptor(speeds_mps)
+        if not self._effects:
+            # E = blkdiag(I, M): only the lower block needs solving.
+            d = len(self.dof_names)
+            Ax, Bx = A.copy(), B.copy()
+            Minv_rows = np.linalg.solve(E[:, d:, d:], np.concatenate([A[:, d:, :], B[:, d:, :]], axis=2))
+            Ax[:, d:, :] = Minv_rows[:, :, : A.shape[2]]
+            Bx[:, d:, :] = Minv_rows[:, :, A.shape[2]:]
+            return Ax, Bx
+        sol = np.linalg.solve(E, np.concatenate([A, B], axis=2))
+        n = A.shape[2]
+        return sol[:, :, :n], sol[:, :, n:]
+
+    def linearize(self, speed_mps: float) -> LinearSystem:
+        """The linear system at one speed [m/s]."""
+        v = self.check_speeds([speed_mps], name="speed_mps")
+        A, B = self.state_matrices(v)
+        M = C = K = F = None
+        if not self._effects or all(getattr(e, "second_order_only", False) for e in self._effects):
+            if not self._effects:
+                M, C, K, F = (x[0] for x in self.second_order(v))
+        return LinearSystem(float(v[0]), self.state_names, self.state_units, self.input_names,
+                            self.input_units, A[0], B[0], self.all_dof_names, M, C, K, F)
+
+    # -- outputs ------------------------------------------------------------------
+    def output_matrix(self, speed_mps: float) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
+        """Named physical outputs as linear functions of the state: ``y = Cy x``.
+
+        Always includes ``steer_angle`` [rad] and ``roll_angle`` [rad]; models add
+        ``yaw_rate`` [rad/s], ``lateral_velocity`` [m/s], ``tilt_lever_angle`` [rad]
+        where they define them. Returns (names, units, Cy of shape (k, n)).
+        """
+        names = self.state_names
+        rows, out_names, out_units = [], [], []
+
+        def unit_row(state: str) -> np.ndarray:
+            r = np.zeros(len(names))
+            r[names.index(state)] = 1.0
+            return r
+
+        rows.append(unit_row(self.steer_dof)); out_names.append("steer_angle"); out_units.append("rad")
+        rows.append(unit_row(self.roll_dof)); out_names.append("roll_angle"); out_units.append("rad")
+        for extra_name, extra_unit, row in self._extra_outputs(float(speed_mps)):
+            rows.append(row); out_names.append(extra_name); out_units.append(extra_unit)
+        return tuple(out_names), tuple(out_units), np.vstack(rows)
+
+    def _extra_outputs(self, speed_mps: float) -> list[tuple[str, str, np.ndarray]]:
+        return []
+
+    # -- nonlinear model ----------------------------------------------------------
+    def nonlinear_system(self, speed_mps: float) -> NonlinearSystem:
+        """Nonlinear right-hand side at constant speed (models that have one)."""
+        raise NotImplementedError(f"model {self.name!r} has no nonlinear formulation; use the linear path")
+
+    @property
+    def has_nonlinear(self) -> bool:
+        return type(self).nonlinear_system is not Model.nonlinear_system
+
+
+def second_order_to_descriptor(M: np.ndarray, C: np.ndarray, K: np.ndarray, F: np.ndarray):
+    """(E, A, B) of ``M q'' + C q' + K q = F u`` with x = (q, q'), batched."""
+    s, d, _ = M.shape
+    m = F.shape[2]
+    eye = np.broadcast_to(np.eye(d), (s, d, d))
+    E = np.zeros((s, 2 * d, 2 * d))
+    E[:, :d, :d] = eye
+    E[:, d:, d:] = M
+    A = np.zeros((s, 2 * d, 2 * d))
+    A[:, :d, d:] = eye
+    A[:, d:, :d] = -K
+    A[:, d:, d:] = -C
+    B = np.zeros((s, 2 * d, m))
+    B[:, d:, :] = F
+    return E, A, B

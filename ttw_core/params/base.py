@@ -1,0 +1,98 @@
+"""Common machinery for parameter sets: frozen, strict, finite pydantic models.
+
+Every field carries its unit and, where the paper has one, its symbol and source
+(``json_schema_extra``), so the JSON schema served by the API is the single
+definition of each parameter's name, unit and bounds.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+
+def param(default: Any, *, unit: str, description: str, symbol: str | None = None,
+          source: str | None = None, **constraints: Any) -> Any:
+    """A documented parameter field.
+
+    Parameters
+    ----------
+    default : default value (SI).
+    unit : SI unit, e.g. ``"kg m^2"``.
+    description : what it is.
+    symbol : the paper's symbol (e.g. ``"e1"``).
+    source : where the value comes from (e.g. ``"Amati 2011 Table 4"``).
+    constraints : pydantic bounds (``gt``, ``ge``, ``lt``, ``le``).
+    """
+    extra: dict[str, Any] = {"unit": unit}
+    if symbol is not None:
+        extra["symbol"] = symbol
+    if source is not None:
+        extra["source"] = source
+    text = f"{description} [{unit}]"
+    if symbol:
+        text += f" (symbol {symbol})"
+    return Field(default, description=text, json_schema_extra=extra, **constraints)
+
+
+class ParameterSet(BaseModel):
+    """Base class: immutable, unknown keys rejected, NaN/inf rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False,
+                              validate_default=True)
+
+    def with_overrides(self, overrides: dict[str, Any] | None = None, /, **kwargs: Any):
+        """Return a new, re-validated set with some fields replaced.
+
+        Nested parameter sets accept partial dicts (merged recursively).
+        Raises ``pydantic.ValidationError`` naming the offending field.
+        """
+        changes = dict(overrides or {})
+        changes.update(kwargs)
+        data = self.model_dump()
+        _deep_merge(data, changes)
+        return type(self).model_validate(data)
+
+    @classmethod
+    def field_units(cls) -> dict[str, str]:
+        """Map field name -> unit string (nested sets are not expanded)."""
+        out = {}
+        for name, info in cls.model_fields.items():
+            extra = info.json_schema_extra or {}
+            if isinstance(extra, dict) and "unit" in extra:
+                out[name] = str(extra["unit"])
+        return out
+
+
+def _deep_merge(base: dict, changes: dict) -> None:
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _deep_merge(base[key], value)
+        else:
+            base[key] = value
+
+
+def check_inertia_tensor(name: str, Ixx: float, Iyy: float, Izz: float, Ixz: float = 0.0) -> None:
+    """Reject a central inertia tensor that no rigid body can have.
+
+    The tensor ``[[Ixx, 0, Ixz], [0, Iyy, 0], [Ixz, 0, Izz]]`` (a body symmetric
+    about its xz plane) must be positive definite and its principal moments
+    must satisfy the triangle inequality (each <= sum of the other two).
+
+    Raises
+    ------
+    ValueError naming ``name`` and the violated condition.
+    """
+    tensor = np.array([[Ixx, 0.0, Ixz], [0.0, Iyy, 0.0], [Ixz, 0.0, Izz]])
+    principal = np.linalg.eigvalsh(tensor)
+    if principal[0] <= 0.0:
+        raise ValueError(f"{name}: inertia tensor is not positive definite (principal moments {principal.round(6).tolist()})")
+    tol = 1e-9 * principal.sum()
+    for i in range(3):
+        others = principal.sum() - principal[i]
+        if principal[i] > others + tol:
+            raise ValueError(
+                f"{name}: principal moments {principal.round(6).tolist()} violate the triangle inequality "
+                f"({principal[i]:.6g} > {others:.6g})")
