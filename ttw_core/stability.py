@@ -42,8 +42,8 @@ Algorithm
      e.g. ``front_slip_lagged``, with ``_2`` ... suffixes to keep names unique.
 
 5. Critical speeds: every sign change of a mode's representative real part
-   between grid points is refined by Brent's method on the real part of the
-   eigenvalue nearest to the interpolated one (tolerance 1e-10 m/s).
+   between grid points is refined by TOMS 748 (bracketing, like Brent's) on the real part of the
+   eigenvalue nearest to the interpolated one (tolerance 1e-11 m/s).
 """
 
 from __future__ import annotations
@@ -190,6 +190,11 @@ def _real_tol(lam: np.ndarray) -> np.ndarray:
 
 # -- tracking ---------------------------------------------------------------------
 
+def _similarity(u: np.ndarray) -> np.ndarray:
+    """|u_i(k)^H u_j(k+1)| for unit eigenvectors u of shape (s, n, n): (s-1, n, n)."""
+    return np.abs(np.matmul(np.conj(np.swapaxes(u[:-1], 1, 2)), u[1:]))
+
+
 def _normalise_columns(vecs: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(vecs, axis=-2, keepdims=True)
     return vecs / np.where(norms > 0, norms, 1.0)
@@ -219,10 +224,12 @@ def _align_degenerate(prev_vecs: np.ndarray, lam: np.ndarray, vecs: np.ndarray, 
     return out
 
 
-def _track(lam: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reorder eigenpairs (s, n), (s, n, n) so that column j is a continuous branch."""
+def _track(lam: np.ndarray, vecs: np.ndarray, sim: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Reorder eigenpairs (s, n), (s, n, n) so that column j is a continuous branch.
+
+    ``vecs`` must have unit columns; ``sim`` is :func:`_similarity` of them if known.
+    """
     s, n = lam.shape
-    vecs = _normalise_columns(vecs)
     scale = float(np.max(np.abs(lam))) if lam.size else 1.0
     scale = scale if scale > 0 else 1.0
     # Degenerate clusters: only worth the cost where they exist.
@@ -232,13 +239,16 @@ def _track(lam: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     diffs = np.abs(lam[:, :, None] - lam[:, None, :])
     np.einsum("kii->ki", diffs)[...] = np.inf
     has_cluster = np.any(diffs < 1e-8 * max(scale, 1.0), axis=(1, 2))
+    if sim is None:
+        sim = _similarity(vecs)                                                # (s-1, n, n)
     if has_cluster[1:].any():
         # Only where the basis eig chose differs from the previous one.
-        q = np.abs(np.einsum("kai,kaj->kij", vecs[:-1].conj(), vecs[1:])).max(axis=1).min(axis=1)
-        for k in np.flatnonzero(has_cluster[1:] & (q < 0.99)) + 1:
+        q = sim.max(axis=1).min(axis=1)
+        fix = np.flatnonzero(has_cluster[1:] & (q < 0.99)) + 1
+        for k in fix:
             vecs[k] = _align_degenerate(vecs[k - 1], lam[k], vecs[k], scale)
-    # Similarity between raw eigenpairs of neighbouring speeds (all at once).
-    sim = np.abs(np.einsum("kai,kaj->kij", vecs[:-1].conj(), vecs[1:]))          # (s-1, n, n)
+        if fix.size:
+            sim = _similarity(vecs)
     step = np.abs(lam[:-1, :, None] - lam[1:, None, :])
     local_scale = np.maximum(np.max(np.abs(lam[1:]), axis=1), 1e-12)[:, None, None]
     score = sim - step / local_scale
@@ -368,6 +378,16 @@ def _label_modes(model: Model, speeds: np.ndarray, raw_modes: list[dict]) -> lis
 
 # -- critical speeds ------------------------------------------------------------------
 
+def _unit(x: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(x)
+    return x / n if n > 0 else x
+
+
+def _structural_zero_penalty(ev: np.ndarray) -> np.ndarray:
+    """Keep exactly-zero roots (free lateral position, heading) out of the root search."""
+    return np.where(np.abs(ev) < 1e-12, np.inf, 0.0)
+
+
 def _pair_on_subgrid(model: Model, anchor_v: float, anchor_lams: Sequence[complex], v0: float, v1: float,
                      n_sub: int = 17):
     """Re-track a mode on a fine grid in [v0, v1], starting from an anchor speed.
@@ -398,12 +418,12 @@ def _pair_on_subgrid(model: Model, anchor_v: float, anchor_lams: Sequence[comple
 
 def _critical_speeds(model: Model, speeds: np.ndarray, branches: np.ndarray,
                      modes: Sequence[Mode]) -> list[CriticalSpeed]:
-    """Zero crossings of each mode's representative real part, refined to ~1e-10 m/s.
+    """Zero crossings of each mode's representative real part, refined to ~1e-11 m/s.
 
     Each bracket of the user grid is re-tracked on finer grids (two levels of 17
     points, anchored at the previous grid speed where the sweep identified the
     mode's roots) so that the root belongs to the same mode even where roots
-    split or coalesce inside the bracket; Brent's method then solves
+    split or coalesce inside the bracket; TOMS 748 root bracketing then solves
     ``Re(lambda(V)) = 0`` for the root whose eigenvector matches the mode's (so
     that the structurally zero roots of free lateral position and heading are
     never mistaken for it).
@@ -420,7 +440,13 @@ def _critical_speeds(model: Model, speeds: np.ndarray, branches: np.ndarray,
             anchor = [complex(branches[a, j]) for j in mode.branches]
             v0, v1 = float(speeds[k]), float(speeds[k + 1])
             found = True
-            for _level in range(2):
+            kind_changes = (mode.oscillatory[k] != mode.oscillatory[k + 1])
+            # A clean bracket (same kind of root at both ends, shape continuous) needs no re-tracking.
+            clean = (not kind_changes) and abs(np.vdot(_unit(mode.shapes[k]), _unit(mode.shapes[k + 1]))) > 0.98
+            if clean:
+                l0, l1 = complex(mode.eigenvalues[k]), complex(mode.eigenvalues[k + 1])
+                u0 = None
+            for _level in range(0 if clean else 2):
                 sub, rep, vec = _pair_on_subgrid(model, anchor_v, anchor, v0, v1)
                 cross = np.flatnonzero(np.sign(rep.real[:-1]) * np.sign(rep.real[1:]) < 0)
                 if cross.size == 0:
@@ -437,17 +463,22 @@ def _critical_speeds(model: Model, speeds: np.ndarray, branches: np.ndarray,
 
             def nearest(v: float, v0=v0, v1=v1, l0=l0, l1=l1, u0=u0) -> complex:
                 A, _ = model.state_matrices([v])
-                ev, W = np.linalg.eig(A[0])
-                W = _normalise_columns(W)
+                if u0 is None:
+                    ev, W = np.linalg.eigvals(A[0]), None
+                else:
+                    ev, W = np.linalg.eig(A[0])
                 t = (v - v0) / (v1 - v0)
                 guess = l0 + t * (l1 - l0)
-                sim = np.maximum(np.abs(W.conj().T @ u0), np.abs(W.T @ u0))
                 dist = (np.abs(ev.real - guess.real) + np.abs(np.abs(ev.imag) - abs(guess.imag))) / (abs(l1 - l0) + 1e-12)
+                if u0 is None:
+                    return ev[int(np.argmin(dist + _structural_zero_penalty(ev)))]
+                W = _normalise_columns(W)
+                sim = np.maximum(np.abs(W.conj().T @ u0), np.abs(W.T @ u0))
                 return ev[int(np.argmax(sim - 0.1 * dist))]
 
             try:
-                vc = scipy.optimize.brentq(lambda v: nearest(v).real, v0, v1, xtol=1e-12,
-                                           rtol=4 * np.finfo(float).eps)
+                vc = scipy.optimize.toms748(lambda v: nearest(v).real, v0, v1, xtol=1e-11,
+                                            rtol=4 * np.finfo(float).eps)
             except ValueError:
                 continue
             lam_c = nearest(vc)
@@ -464,12 +495,6 @@ TRACKING_MIN_SIMILARITY = 0.8
 TRACKING_MAX_REFINE = 5
 
 
-def _match_quality(vecs: np.ndarray) -> np.ndarray:
-    """(s-1,) worst best-match similarity between eigenvectors of neighbouring speeds."""
-    u = _normalise_columns(vecs)
-    sim = np.abs(np.einsum("kai,kaj->kij", u[:-1].conj(), u[1:]))
-    return sim.max(axis=2).min(axis=1)
-
 
 def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Batched eig on the grid, refined by bisection where neighbours match poorly.
@@ -479,21 +504,24 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     A, _ = model.state_matrices(v)
     lam, vecs = np.linalg.eig(A)
+    vecs = _normalise_columns(vecs)
     grid, is_user = v.copy(), np.ones(v.size, bool)
+    sim = _similarity(vecs) if grid.size > 1 else None
     for _ in range(TRACKING_MAX_REFINE):
         if grid.size < 2:
             break
-        bad = np.flatnonzero(_match_quality(vecs) < TRACKING_MIN_SIMILARITY)
+        bad = np.flatnonzero(sim.max(axis=2).min(axis=1) < TRACKING_MIN_SIMILARITY)
         if bad.size == 0:
             break
         mids = 0.5 * (grid[bad] + grid[bad + 1])
         Am, _ = model.state_matrices(mids)
         lm, vm = np.linalg.eig(Am)
         grid = np.concatenate([grid, mids]); is_user = np.concatenate([is_user, np.zeros(mids.size, bool)])
-        lam = np.concatenate([lam, lm]); vecs = np.concatenate([vecs, vm])
+        lam = np.concatenate([lam, lm]); vecs = np.concatenate([vecs, _normalise_columns(vm)])
         o = np.argsort(grid, kind="stable")
         grid, is_user, lam, vecs = grid[o], is_user[o], lam[o], vecs[o]
-    lam, vecs = _track(lam, vecs)
+        sim = _similarity(vecs)
+    lam, vecs = _track(lam, vecs, sim)
     return lam[is_user], vecs[is_user]
 
 

@@ -1,0 +1,97 @@
+"""Eigen-sweep benchmark (issue 2): 1000 speeds for each model.
+
+Prints microseconds per speed for
+* ``floor``: the model's state matrices for all speeds built at once + one batched
+  ``numpy.linalg.eig`` call (no tracking, no labels);
+* ``ttw eigen_sweep``: the full sweep (batched eig, tracking, labels, critical speeds);
+* ``scipy loop``: a per-speed ``scipy.linalg.eig`` loop (eigenvalues + vectors);
+* ``BicycleParameters``: ``Bicycle.eig`` + ``sort_modes`` for the Whipple model, when the
+  package is installed (``pip install bicycleparameters``; dev only, not a dependency).
+
+All measured in the same run (best of N repeats). Run: ``python bench/bench_eigen.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.linalg
+
+from ttw_core.models import build_model
+from ttw_core.params.presets import get_preset
+from ttw_core.stability import eigen_sweep
+
+N_SPEEDS = 1000
+REPEATS = 7
+
+
+def best_of(fn, repeats=REPEATS):
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def floor(model, v):
+    A, _ = model.state_matrices(v)
+    np.linalg.eig(A)
+
+
+def scipy_loop(model, v):
+    A, _ = model.state_matrices(v)
+    for k in range(v.size):
+        scipy.linalg.eig(A[k])
+
+
+def bicycleparameters_time(v):
+    """BicycleParameters' own benchmark model: eigenvalues + eigenvectors over the grid and
+    its ``sort_modes`` (the 1.x equivalent of ``Bicycle.eig`` + ``sort_modes``)."""
+    try:
+        from bicycleparameters.bicycle import sort_modes
+        from bicycleparameters.models import Meijaard2007Model
+        from bicycleparameters.parameter_sets import Meijaard2007ParameterSet
+    except Exception as exc:  # pragma: no cover - optional
+        return None, f"not installed ({type(exc).__name__})"
+    par = get_preset("meijaard2007_benchmark").params.to_meijaard()
+    par = {("lam" if k == "lambda" else k): float(val) for k, val in par.items()}
+    par["v"] = 5.0
+    model = Meijaard2007Model(Meijaard2007ParameterSet(par, True))
+
+    def run():
+        evals, evecs = model.calc_eigen(v=v)
+        sort_modes(evals, evecs)
+    return best_of(run, 3), ""
+
+
+def main() -> None:
+    rows = []
+    cases = {
+        "sharp71_equivalent (ttw_ct29), 10-120 km/h": ("ttw_ct29", np.linspace(10, 120, N_SPEEDS) / 3.6),
+        "whipple_benchmark, 0.5-10 m/s": ("meijaard2007_benchmark", np.linspace(0.5, 10.0, N_SPEEDS)),
+    }
+    for title, (preset, v) in cases.items():
+        p = get_preset(preset)
+        model = build_model(p.model, p.params)
+        eigen_sweep(model, v)  # warm-up
+        t_floor = best_of(lambda: floor(model, v))
+        t_sweep = best_of(lambda: eigen_sweep(model, v))
+        t_loop = best_of(lambda: scipy_loop(model, v), 3)
+        rows.append((title, "floor (batched state matrices + numpy.linalg.eig)", t_floor, t_floor))
+        rows.append((title, "ttw eigen_sweep (tracking, labels, critical speeds)", t_sweep, t_floor))
+        rows.append((title, "per-speed scipy.linalg.eig loop", t_loop, t_floor))
+        if preset == "meijaard2007_benchmark":
+            t_bp, why = bicycleparameters_time(v)
+            if t_bp is None:
+                print(f"BicycleParameters: {why}")
+            else:
+                rows.append((title, "BicycleParameters Bicycle.eig + sort_modes", t_bp, t_floor))
+    print(f"{'case':46s} {'method':55s} {'us/speed':>9s} {'x floor':>8s}")
+    for title, method, t, tf in rows:
+        print(f"{title:46s} {method:55s} {t / N_SPEEDS * 1e6:9.2f} {t / tf:8.2f}")
+
+
+if __name__ == "__main__":
+    main()
