@@ -1,0 +1,214 @@
+"""Variable projection (Golub & Pereyra 1973) with Kaufman's Jacobian and Levenberg-Marquardt steps.
+
+Minimises ``||Y - Phi(theta) L||_F^2`` over ``theta`` with ``L`` eliminated by
+linear least squares at every ``theta``: ``L(theta) = Phi^+ Y`` and the projected
+residual ``R(theta) = P_perp Y``. Kaufman's approximation of the Jacobian,
+``J_j = -P_perp dPhi/dtheta_j L``, gives the exact gradient ``J^T r`` (the term it
+drops is orthogonal to the residual), so the minimiser is the exact
+least-squares (= maximum-likelihood for white Gaussian noise) estimate.
+
+Only the 2K + R nonlinear parameters are iterated; each iteration costs one basis
+evaluation, one economic QR of the (n, p) basis and a few small products.
+
+References
+----------
+G. H. Golub, V. Pereyra, The differentiation of pseudo-inverses and nonlinear
+least squares problems whose variables separate, SIAM J. Numer. Anal. 10 (1973).
+L. Kaufman, A variable projection method for solving separable nonlinear least
+squares problems, BIT 15 (1975).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .basis import ModelSpec, design_matrix, exponent_ok, model_derivatives
+from .linalg import GramSolver, dot, tdot
+
+
+@dataclass(frozen=True)
+class VarproSolution:
+    """Result of :func:`solve`.
+
+    Attributes
+    ----------
+    theta : (2K + R,) nonlinear parameters (sigma_k, omega_k, ..., lambda_r).
+    L : (p, C) linear coefficients (same scaling as the Y that was fitted).
+    residual : (n, C) ``Y - Phi L``.
+    cost : sum of squared residuals.
+    n_iter : LM iterations taken.
+    converged : stopping test met (rather than the iteration cap).
+    collapsed : indices of modes whose damped frequency went to zero
+        (``omega_k T < 1e-3``): the least-squares optimum is on the boundary,
+        a non-oscillatory pair ``(a + b tau) e^{-sigma tau}``, which this
+        parametrisation reaches only in the limit; the iteration stops there.
+    """
+
+    theta: np.ndarray
+    L: np.ndarray
+    residual: np.ndarray
+    cost: float
+    n_iter: int
+    converged: bool
+    collapsed: tuple[int, ...] = ()
+
+
+def _project(Phi: np.ndarray, Y: np.ndarray):
+    """Linear least squares: (solver, L, residual), or None when Phi is rank deficient."""
+    if Phi.shape[1] == 0:
+        return None, np.empty((0, Y.shape[1])), Y.copy()
+    gs = GramSolver(Phi)
+    if not gs.ok:
+        return None
+    L = gs.solve(tdot(Phi, Y))
+    return gs, L, Y - dot(Phi, L)
+
+
+def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec):
+    """(cost, solver, L, residual, Phi) at theta, or None when infeasible/rank deficient."""
+    n = Y.shape[0]
+    if not exponent_ok(theta, spec, n * dt):
+        return None
+    Phi = design_matrix(theta, spec, n, dt)
+    if not np.all(np.isfinite(Phi)):
+        return None
+    proj = _project(Phi, Y)
+    if proj is None:
+        return None
+    gs, L, Res = proj
+    return float(np.einsum("ij,ij->", Res, Res)), gs, L, Res, Phi
+
+
+def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
+          max_iter: int = 60, ftol: float = 1e-12, xtol: float = 1e-9) -> VarproSolution | None:
+    """Fit theta by variable projection from ``theta0``.
+
+    Parameters
+    ----------
+    Y : (n, C) samples, uniformly spaced by ``dt`` [s], already weighted.
+    dt : sample interval [s].
+    spec : model shape.
+    theta0 : (2K + R,) starting point (``omega_k > 0``).
+    max_iter : cap on LM iterations.
+    ftol, xtol : stop when the relative cost reduction is below ``ftol`` or the
+        largest step is below ``xtol (|theta| + 1/T)``.
+
+    Returns
+    -------
+    VarproSolution, or None when ``theta0`` is infeasible.
+    """
+    Y = np.asarray(Y, dtype=float)
+    n, C = Y.shape
+    theta = np.asarray(theta0, dtype=float).copy()
+    tau = np.arange(n) * dt
+    duration = n * dt
+    cur = evaluate(theta, Y, dt, spec)
+    if cur is None:
+        return None
+    cost, gs, L, Res, Phi = cur
+    m = theta.size
+    if m == 0:
+        return VarproSolution(theta, L, Res, cost, 0, True)
+    mu = None
+    converged = False
+    collapsed: tuple[int, ...] = ()
+    # Rounding floor of the cost: below it no step can be told from another.
+    cost_floor = 1e-24 * float(np.einsum("ij,ij->", Y, Y))
+    it = 0
+    for it in range(1, max_iter + 1):
+        D = model_derivatives(Phi, L, spec, tau)                 # (n, m, C)
+        D2 = D.reshape(n, m * C)
+        D2 = D2 - dot(Phi, gs.solve(tdot(Phi, D2)))              # P_perp dPhi L
+        J = -D2.reshape(n, m, C).transpose(0, 2, 1).reshape(n * C, m)
+        r = Res.reshape(n * C)
+        g = tdot(J, r)
+        H = tdot(J, J)
+        dH = np.diag(H).copy()
+        dH[dH <= 0] = 1.0
+        if mu is None:
+            mu = 1e-4
+        accepted = False
+        stationary = False
+        for attempt in range(12):
+            A = H + mu * np.diag(dH)
+            try:
+                step = -np.linalg.solve(A, g)
+            except np.linalg.LinAlgError:
+                mu *= 10.0
+                continue
+            predicted = -(g @ step + 0.5 * step @ (H @ step))
+            small_step = np.max(np.abs(step) / (np.abs(theta) + 1.0 / duration)) < xtol
+            if small_step or predicted <= ftol * cost + cost_floor:
+                stationary = attempt == 0   # judged at the adaptive damping only
+                break
+            trial = theta + step
+            # omega -> |omega|: the sign flip is absorbed by the sine coefficient.
+            trial[1:2 * spec.n_modes:2] = np.abs(trial[1:2 * spec.n_modes:2])
+            new = evaluate(trial, Y, dt, spec)
+            if new is not None and new[0] <= cost:
+                accepted = True
+                break
+            mu *= 10.0
+        if stationary:
+            converged = True
+            break
+        if not accepted:
+            converged = cost <= 1e4 * cost_floor   # an exact fit: nothing left to reduce
+            break
+        new_cost = new[0]
+        small_gain = (cost - new_cost) <= ftol * cost + cost_floor
+        theta = trial
+        cost, gs, L, Res, Phi = new
+        mu = max(mu / 10.0, 1e-12)
+        collapsed = tuple(int(k) for k in np.flatnonzero(theta[1:2 * spec.n_modes:2] * duration < 1e-3))
+        if small_gain or collapsed:
+            converged = True
+            break
+    return VarproSolution(theta, L, Res, cost, it, converged, collapsed)
+
+
+def full_covariance(theta: np.ndarray, L: np.ndarray, Y: np.ndarray, dt: float,
+                    spec: ModelSpec, residual_variance: float) -> np.ndarray:
+    """Covariance of all parameters, ``s^2 (J^T J)^-1`` with the full (unprojected) Jacobian.
+
+    Parameter order: theta (2K + R), then the p linear coefficients of channel 0,
+    then channel 1, ... (``L[:, c]``). Singular directions give ``inf`` variances.
+    """
+    n, C = Y.shape
+    p, m = spec.n_linear, spec.n_nonlinear
+    tau = np.arange(n) * dt
+    Phi = design_matrix(theta, spec, n, dt)
+    D = model_derivatives(Phi, L, spec, tau)          # (n, m, C)
+    P = m + p * C
+    # Fisher information in blocks: theta-theta, theta-linear, linear-linear.
+    F = np.zeros((P, P))
+    Dc = np.ascontiguousarray(D.transpose(2, 0, 1))    # (C, n, m)
+    G = tdot(Phi, Phi)
+    for c in range(C):
+        F[:m, :m] += tdot(Dc[c], Dc[c])
+        sl = slice(m + c * p, m + (c + 1) * p)
+        cross = tdot(Dc[c], Phi)                       # (m, p)
+        F[:m, sl] = cross
+        F[sl, :m] = cross.T
+        F[sl, sl] = G
+    scale = np.sqrt(np.diag(F))
+    scale[scale == 0] = 1.0
+    Fs = F / np.outer(scale, scale)
+    w, V = sla.eigh(Fs, driver="ev", check_finite=False)   # see pencil.py: no divide and conquer
+    tol = 1e-13 * max(w.max(), 1e-300)
+    inv_w = np.where(w > tol, 1.0 / np.where(w > tol, w, 1.0), np.inf)
+    if np.all(np.isfinite(inv_w)):
+        cov = (V * inv_w) @ V.T
+    else:
+        # Directions the data do not determine: infinite variance along them.
+        good = np.isfinite(inv_w)
+        cov = (V[:, good] * inv_w[good]) @ V[:, good].T
+        bad = V[:, ~good]
+        weight = np.sum(bad ** 2, axis=1)
+        diag = np.diag(cov).copy()
+        diag[weight > 1e-6] = np.inf
+        np.fill_diagonal(cov, diag)
+    return residual_variance * cov / np.outer(scale, scale)
