@@ -23,8 +23,10 @@ Algorithm
    complex is a mode by itself. The representative eigenvalue per speed is the
    one with Im > 0, or, where the pair is split into two real roots, the larger
    real root (the other is ``partner``).
-4. Labels (rule, applied to shape features averaged over the speeds where the
-   mode is oscillatory, or over all speeds for real modes; the "share" of a
+4. Labels (rule, applied to shape features averaged over a fixed reference
+   grid of the model, ``LABEL_REFERENCE_SPEEDS_MPS``, tracked together with
+   the user's grid so that labels do not depend on the grid asked for: over
+   the reference speeds where the mode is oscillatory, or all of them for real modes; the "share" of a
    state is |x_i| / sum |x_k| over the coordinates q of the eigenvector,
    lengths in metres counted like angles in radians):
 
@@ -329,6 +331,11 @@ def _label_modes(model: Model, speeds: np.ndarray, raw_modes: list[dict]) -> lis
         osc = np.abs(lam.imag) > _real_tol(lam)
         sel = osc if osc.any() else np.ones_like(osc)
         sh = _shares(vec[sel], nq, extra_idx).mean(axis=0)
+        # A mode moving the coordinates is classified by them (first-order states such as
+        # lagged tyre slips ride along); only a mode with hardly any motion is named after them.
+        q_part = sh[:nq].sum()
+        if extra_idx and q_part > 0.05:
+            sh = np.concatenate([sh[:nq] / q_part, np.zeros(len(extra_idx))])
         feats.append({
             "zero": bool(np.all(np.abs(lam) < ZERO_EIGENVALUE_RTOL * scale + 1e-12)),
             "osc": bool(osc.mean() > 0.2),
@@ -527,6 +534,25 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # -- public API -------------------------------------------------------------------------
 
+#: Speeds [m/s] on which each model's modes are labelled, whatever the user's grid: the
+#: sweep is tracked on the union of both grids, so a mode keeps the label it has here.
+LABEL_REFERENCE_SPEEDS_MPS: dict[str, np.ndarray] = {
+    "sharp71_equivalent": np.linspace(6.0, 35.0, 16),
+    "whipple_benchmark": np.linspace(0.5, 10.0, 20),
+}
+
+
+def _reference_speeds(model: Model) -> np.ndarray | None:
+    ref = getattr(model, "label_reference_speeds_mps", None)
+    ref = ref() if callable(ref) else LABEL_REFERENCE_SPEEDS_MPS.get(model.name)
+    if ref is None:
+        return None
+    vmin = model.min_speed_mps()
+    ref = np.asarray(ref, float)
+    ref = ref[ref > 1.05 * vmin] if vmin > 0 else ref[ref > 0]
+    return ref if ref.size >= 4 else None
+
+
 def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) -> EigenSweep:
     """Eigenvalues, tracked and labelled modes and critical speeds over a speed grid.
 
@@ -554,7 +580,14 @@ def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) 
     if v.size > 1 and np.any(np.diff(v) <= 0):
         k = int(np.flatnonzero(np.diff(v) <= 0)[0]) + 1
         raise ValueError(f"speeds_mps must be strictly increasing (speeds_mps[{k}] = {v[k]} <= {v[k-1]})")
-    lam, vecs = _tracked_eig(model, v)
+    ref = _reference_speeds(model)
+    if ref is not None:
+        grid = np.union1d(v, ref)
+        user_idx = np.searchsorted(grid, v)
+        ref_idx = np.searchsorted(grid, ref)
+    else:
+        grid, user_idx, ref_idx = v, np.arange(v.size), np.arange(v.size)
+    lam, vecs = _tracked_eig(model, grid)
     names = model.state_names
     steer_index = names.index(model.steer_dof)
     raw = []
@@ -577,7 +610,13 @@ def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) 
         rep = np.where(flip, rep.conj(), rep)
         vec = np.where(flip[:, None], vec.conj(), vec)
         raw.append({"lam": rep, "vec": vec, "partner": par, "branches": (j, jp)})
-    labels = _label_modes(model, v, raw)
+    labels = _label_modes(model, grid[ref_idx], [
+        {"lam": m["lam"][ref_idx], "vec": m["vec"][ref_idx], "partner": None} for m in raw])
+    lam, vecs = lam[user_idx], vecs[user_idx]
+    for m in raw:
+        m["lam"], m["vec"] = m["lam"][user_idx], m["vec"][user_idx]
+        if m["partner"] is not None:
+            m["partner"] = m["partner"][user_idx]
     modes = []
     for lab, m in zip(labels, raw):
         shapes = _normalise_shapes(m["vec"], steer_index)

@@ -202,3 +202,14 @@ def test_bad_grids_are_rejected_naming_the_argument():
         eigen_sweep(WHIPPLE, [1.0, float("nan")])
     with pytest.raises(ValueError, match="speeds_mps"):
         eigen_sweep(preset_model("ttw_ct29"), [0.0, 10.0])
+
+
+def test_labels_are_the_same_on_any_grid():
+    """Labels come from a fixed reference grid tracked with the user's grid."""
+    model = preset_model("ttw_ct29")
+    grids = [np.arange(10.0, 121.0, 5.0) / 3.6, np.linspace(10.0, 30.0, 5) / 3.6, np.array([65.0]) / 3.6,
+             np.arange(20.0, 121.0, 10.0) / 3.6]
+    labels = {eigen_sweep(model, g).labels for g in grids}
+    assert len(labels) == 1
+    whipple = {eigen_sweep(WHIPPLE, g).labels for g in (np.linspace(1, 40, 79), np.linspace(4, 7, 4), [5.0])}
+    assert whipple == {("weave", "capsize", "castor")}

@@ -5,8 +5,9 @@ Linear models are written as a *descriptor* system in the forward speed V::
 
     E(V) x' = A(V) x + B(V) u,        x = (q, q', z)
 
-with q the generalised coordinates (``dof_names``), q' their rates and z any
-first-order states (tyre lag, added by effects). For a purely second-order
+with q the generalised coordinates (``all_dof_names``: the model's own plus any
+added by effects), q' their rates and z any first-order states (tyre lag, added
+by effects). For a purely second-order
 model ``E = blkdiag(I, M)``, ``A = [[0, I], [-K, -C]]``, ``B = [[0], [F]]`` for
 ``M q'' + C q' + K q = F u``. Everything is batched over speed: arrays carry a
 leading speed axis, and the explicit state matrices come from one batched
@@ -112,8 +113,13 @@ class Model(ABC):
     """Base class of every vehicle model.
 
     Subclasses set the class attributes and implement :meth:`second_order`
-    (batched M, C, K, F). Effects (``ttw_core.effects``) are applied on top by
-    :meth:`descriptor`.
+    (batched M, C, K, F of the base model). Effects (``ttw_core.effects``)
+    declare *contributions* (:mod:`ttw_core.effects.contributions`); the model
+    assembles them in :meth:`_second_order_with_effects` / :meth:`_descriptor`
+    (linear path) and :meth:`nonlinear_system`. This base class assembles
+    relative steer springs and dampers (:class:`~ttw_core.effects.contributions.SteerImpedance`)
+    on the steer coordinate; models override the hooks for anything else.
+    The assembled model does not depend on the order of the effects.
     """
 
     name: ClassVar[str]
@@ -133,10 +139,42 @@ class Model(ABC):
         if not isinstance(params, self.parameter_class):
             raise TypeError(f"{self.name}: parameters must be {self.parameter_class.__name__}, got {type(params).__name__}")
         self._params = params
+        if isinstance(effects, (str, bytes, dict)) or not hasattr(effects, "__iter__"):
+            raise TypeError(f"{self.name}: effects must be a sequence of effects, got {type(effects).__name__}")
         self._effects = tuple(effects)
-        names = [e.name for e in self._effects]
+        names = [getattr(e, "name", None) for e in self._effects]
+        for e, n in zip(self._effects, names):
+            if not isinstance(n, str) or not callable(getattr(e, "contributions", None)):
+                raise TypeError(f"{self.name}: effects must be ttw_core.effects.Effect instances, got {e!r}")
+            applies = tuple(getattr(e, "applies_to", ()))
+            if self.name not in applies:
+                raise ValueError(f"effect {n!r} does not apply to model {self.name!r} (it applies to {list(applies)})")
         if len(set(names)) != len(names):
             raise ValueError(f"{self.name}: effect names must be unique, got {names}")
+        contributions = []
+        for e in self._effects:
+            for c in e.contributions():
+                if not isinstance(c, self.supported_contributions()):
+                    raise ValueError(f"effect {e.name!r}: model {self.name!r} cannot assemble a "
+                                     f"{type(c).__name__} contribution")
+                contributions.append(c)
+        self._contributions = tuple(contributions)
+        self._check_contributions()
+
+    @classmethod
+    def supported_contributions(cls) -> tuple[type, ...]:
+        """Contribution types (:mod:`ttw_core.effects.contributions`) this model assembles."""
+        from ..effects.contributions import GeneralizedForce, SteerImpedance
+        return (SteerImpedance, GeneralizedForce)
+
+    def _check_contributions(self) -> None:
+        for c in self._contributions:
+            if getattr(c, "inertia_kgm2", 0.0):
+                raise ValueError(f"model {self.name!r} cannot assemble a steer-axis inertia contribution")
+
+    def contributions(self, path: str = "linear") -> tuple[Any, ...]:
+        """The effects' contributions acting in ``path`` (``'linear'`` or ``'nonlinear'``)."""
+        return tuple(c for c in self._contributions if getattr(c, "path", "both") in ("both", path))
 
     # -- identity -----------------------------------------------------------------
     @property
@@ -162,32 +200,20 @@ class Model(ABC):
     @property
     def extra_state_names(self) -> tuple[str, ...]:
         """First-order states added by effects (after q and q')."""
-        out: list[str] = []
-        for eff in self._effects:
-            out.extend(getattr(eff, "extra_state_names", lambda model: ())(self))
-        return tuple(out)
+        return ()
 
     @property
     def extra_state_units(self) -> tuple[str, ...]:
-        out: list[str] = []
-        for eff in self._effects:
-            out.extend(getattr(eff, "extra_state_units", lambda model: ())(self))
-        return tuple(out)
+        return ()
 
     @property
     def all_dof_names(self) -> tuple[str, ...]:
         """Generalised coordinates including any added by effects."""
-        out = list(self.dof_names)
-        for eff in self._effects:
-            out.extend(getattr(eff, "extra_dof_names", lambda model: ())(self))
-        return tuple(out)
+        return tuple(self.dof_names)
 
     @property
     def all_dof_units(self) -> tuple[str, ...]:
-        out = list(self.dof_units)
-        for eff in self._effects:
-            out.extend(getattr(eff, "extra_dof_units", lambda model: ())(self))
-        return tuple(out)
+        return tuple(self.dof_units)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -200,6 +226,9 @@ class Model(ABC):
         return u + tuple(rate_unit(x) for x in u) + self.extra_state_units
 
     # -- speed range --------------------------------------------------------------
+    #: Whether V = 0 itself is inside the model's range when min_speed_mps() is 0.
+    zero_speed_allowed: ClassVar[bool] = True
+
     def min_speed_mps(self) -> float:
         """Lowest speed at which the linear model is defined (exclusive) [m/s]."""
         return 0.0
@@ -208,7 +237,8 @@ class Model(ABC):
         """Validated speed array; raises :class:`SpeedError` naming the argument."""
         v = as_speed_array(speeds_mps, name=name)
         vmin = self.min_speed_mps()
-        bad = np.flatnonzero(v <= vmin) if vmin > 0 else np.flatnonzero(v < 0)
+        strict = vmin > 0 or not self.zero_speed_allowed
+        bad = np.flatnonzero(v <= vmin) if strict else np.flatnonzero(v < vmin)
         if bad.size:
             i = int(bad[0])
             raise SpeedError(f"{name}[{i}] = {v[i]:.6g} m/s is outside the range of {self.name} "
@@ -223,38 +253,52 @@ class Model(ABC):
     def second_order(self, speeds_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Batched M, C, K (each (s, d, d)) and F ((s, d, m)) of the base model (no effects)."""
 
+    def second_order_with_effects(self, speeds_mps: Any):
+        """Batched (M, C, K, F) including the effects, or None when effects add first-order states."""
+        v = self.check_speeds(speeds_mps)
+        return self._second_order_with_effects(v)
+
+    def _second_order_with_effects(self, v: np.ndarray):
+        M, C, K, F = self.second_order(v)
+        imp = [c for c in self.contributions("linear") if type(c).__name__ == "SteerImpedance"]
+        if imp:
+            C, K = C.copy(), K.copy()
+            k = self.dof_names.index(self.steer_dof)
+            for c in imp:
+                if c.damping_override_Nms_per_rad is not None:
+                    C[:, k, k] = c.damping_override_Nms_per_rad
+            for c in imp:
+                K[:, k, k] += c.stiffness_Nm_per_rad
+                C[:, k, k] += c.damping_Nms_per_rad + c.damping_per_speed_Nms_per_rad_per_mps * v
+        return M, C, K, F
+
     def descriptor(self, speeds_mps: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Batched descriptor matrices (E, A, B) including every effect."""
         v = self.check_speeds(speeds_mps)
-        M, C, K, F = self.second_order(v)
-        E, A, B = second_order_to_descriptor(M, C, K, F)
-        for eff in self._effects:
-            E, A, B = eff.apply_linear(self, v, E, A, B)
-        return E, A, B
+        return self._descriptor(v)
+
+    def _descriptor(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return second_order_to_descriptor(*self._second_order_with_effects(v))
 
     def state_matrices(self, speeds_mps: Any) -> tuple[np.ndarray, np.ndarray]:
         """Batched explicit state matrices A (s, n, n) and B (s, n, m): ``x' = A x + B u``."""
-        E, A, B = self.descriptor(speeds_mps)
-        if not self._effects:
-            # E = blkdiag(I, M): only the lower block needs solving.
-            d = len(self.dof_names)
-            Ax, Bx = A.copy(), B.copy()
-            Minv_rows = np.linalg.solve(E[:, d:, d:], np.concatenate([A[:, d:, :], B[:, d:, :]], axis=2))
-            Ax[:, d:, :] = Minv_rows[:, :, : A.shape[2]]
-            Bx[:, d:, :] = Minv_rows[:, :, A.shape[2]:]
-            return Ax, Bx
+        v = self.check_speeds(speeds_mps)
+        so = self._second_order_with_effects(v)
+        if so is not None:
+            return second_order_to_state(*so)
+        E, A, B = self._descriptor(v)
         sol = np.linalg.solve(E, np.concatenate([A, B], axis=2))
         n = A.shape[2]
         return sol[:, :, :n], sol[:, :, n:]
 
     def linearize(self, speed_mps: float) -> LinearSystem:
-        """The linear system at one speed [m/s]."""
+        """The linear system at one speed [m/s] (M, C, K, F set when it is purely second order)."""
         v = self.check_speeds([speed_mps], name="speed_mps")
         A, B = self.state_matrices(v)
+        so = self._second_order_with_effects(v)
         M = C = K = F = None
-        if not self._effects or all(getattr(e, "second_order_only", False) for e in self._effects):
-            if not self._effects:
-                M, C, K, F = (x[0] for x in self.second_order(v))
+        if so is not None:
+            M, C, K, F = (np.array(x[0]) for x in so)
         return LinearSystem(float(v[0]), self.state_names, self.state_units, self.input_names,
                             self.input_units, A[0], B[0], self.all_dof_names, M, C, K, F)
 
@@ -291,6 +335,19 @@ class Model(ABC):
     @property
     def has_nonlinear(self) -> bool:
         return type(self).nonlinear_system is not Model.nonlinear_system
+
+
+def second_order_to_state(M: np.ndarray, C: np.ndarray, K: np.ndarray, F: np.ndarray):
+    """Explicit (A, B) of ``M q'' + C q' + K q = F u`` with x = (q, q'), batched (one solve)."""
+    s, d, _ = M.shape
+    m = F.shape[2]
+    sol = np.linalg.solve(M, np.concatenate([-K, -C, F], axis=2))
+    A = np.zeros((s, 2 * d, 2 * d))
+    A[:, :d, d:] = np.eye(d)
+    A[:, d:, :] = sol[:, :, : 2 * d]
+    B = np.zeros((s, 2 * d, m))
+    B[:, d:, :] = sol[:, :, 2 * d:]
+    return A, B
 
 
 def second_order_to_descriptor(M: np.ndarray, C: np.ndarray, K: np.ndarray, F: np.ndarray):

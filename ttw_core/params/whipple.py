@@ -61,67 +61,67 @@ class Meijaard2007Parameters(ParameterSet):
 
     # -- geometry and gravity -----------------------------------------------------
     wheelbase_m: float = param(1.02, unit="m", symbol="w", source=T1, gt=0,
-                               description="Wheel base: distance between the wheel contact points (upright)")
+                               description="Wheel base: distance between the wheel contact points (upright)", le=100.0)
     trail_m: float = param(0.08, unit="m", symbol="c", source=T1,
                            description="Trail: distance of the front contact point behind the steer axis intersection "
-                                       "with the ground (negative: ahead of it)")
+                                       "with the ground (negative: ahead of it)", le=100.0)
     steer_axis_tilt_rad: float = param(math.pi / 10, unit="rad", symbol="lambda", source=T1 + " (pi/10 = 18 deg)",
                                        ge=0, lt=math.pi / 2,
                                        description="Steer axis tilt from the vertical (90 deg minus the head angle)")
     gravity_mps2: float = param(9.81, unit="m/s^2", symbol="g", source=T1, gt=0,
-                                description="Gravitational acceleration")
+                                description="Gravitational acceleration", le=100.0)
 
     # -- rear wheel R ---------------------------------------------------------------
     rear_wheel_radius_m: float = param(0.3, unit="m", symbol="rR", source=T1, gt=0,
-                                       description="Rear wheel radius")
+                                       description="Rear wheel radius", le=100.0)
     rear_wheel_mass_kg: float = param(2.0, unit="kg", symbol="mR", source=T1, gt=0,
-                                      description="Rear wheel mass")
+                                      description="Rear wheel mass", le=1e4)
     rear_wheel_Ixx_kgm2: float = param(0.0603, unit="kg m^2", symbol="IRxx", source=T1, gt=0,
-                                       description="Rear wheel moment of inertia about a diameter (IRzz = IRxx)")
+                                       description="Rear wheel moment of inertia about a diameter (IRzz = IRxx)", le=1e5)
     rear_wheel_Iyy_kgm2: float = param(0.12, unit="kg m^2", symbol="IRyy", source=T1, gt=0,
-                                       description="Rear wheel polar moment of inertia (about the axle)")
+                                       description="Rear wheel polar moment of inertia (about the axle)", le=1e5)
 
     # -- rear body and frame assembly B (rider included) ---------------------------
     rear_body_cm_x_m: float = param(0.3, unit="m", symbol="xB", source=T1,
-                                    description="x (forward) coordinate of the rear body mass centre from the rear contact point")
+                                    description="x (forward) coordinate of the rear body mass centre from the rear contact point", le=100.0)
     rear_body_cm_z_m: float = param(-0.9, unit="m", symbol="zB", source=T1, lt=0,
                                     description="z (down) coordinate of the rear body mass centre; negative = above the ground")
     rear_body_mass_kg: float = param(85.0, unit="kg", symbol="mB", source=T1, gt=0,
-                                     description="Rear body and frame mass (rider included)")
+                                     description="Rear body and frame mass (rider included)", le=1e4)
     rear_body_Ixx_kgm2: float = param(9.2, unit="kg m^2", symbol="IBxx", source=T1, gt=0,
-                                      description="Rear body central moment of inertia about x")
+                                      description="Rear body central moment of inertia about x", le=1e5)
     rear_body_Iyy_kgm2: float = param(11.0, unit="kg m^2", symbol="IByy", source=T1, gt=0,
-                                      description="Rear body central moment of inertia about y")
+                                      description="Rear body central moment of inertia about y", le=1e5)
     rear_body_Izz_kgm2: float = param(2.8, unit="kg m^2", symbol="IBzz", source=T1, gt=0,
-                                      description="Rear body central moment of inertia about z")
+                                      description="Rear body central moment of inertia about z", le=1e5)
     rear_body_Ixz_kgm2: float = param(2.4, unit="kg m^2", symbol="IBxz", source=T1,
-                                      description="Rear body central inertia-tensor entry xz (Meijaard axes, z down)")
+                                      description="Rear body central inertia-tensor entry xz (Meijaard axes, z down)", le=1e5)
 
     # -- front handlebar and fork assembly H ----------------------------------------
     front_frame_cm_x_m: float = param(0.9, unit="m", symbol="xH", source=T1,
-                                      description="x (forward) coordinate of the handlebar/fork mass centre from the rear contact point")
+                                      description="x (forward) coordinate of the handlebar/fork mass centre from the rear contact point", le=100.0)
     front_frame_cm_z_m: float = param(-0.7, unit="m", symbol="zH", source=T1, lt=0,
                                       description="z (down) coordinate of the handlebar/fork mass centre; negative = above the ground")
     front_frame_mass_kg: float = param(4.0, unit="kg", symbol="mH", source=T1, gt=0,
-                                       description="Handlebar and fork assembly mass")
+                                       description="Handlebar and fork assembly mass", le=1e4)
     front_frame_Ixx_kgm2: float = param(0.05892, unit="kg m^2", symbol="IHxx", source=T1, gt=0,
-                                        description="Handlebar/fork central moment of inertia about x")
+                                        description="Handlebar/fork central moment of inertia about x", le=1e5)
     front_frame_Iyy_kgm2: float = param(0.06, unit="kg m^2", symbol="IHyy", source=T1, gt=0,
-                                        description="Handlebar/fork central moment of inertia about y")
+                                        description="Handlebar/fork central moment of inertia about y", le=1e5)
     front_frame_Izz_kgm2: float = param(0.00708, unit="kg m^2", symbol="IHzz", source=T1, gt=0,
-                                        description="Handlebar/fork central moment of inertia about z")
+                                        description="Handlebar/fork central moment of inertia about z", le=1e5)
     front_frame_Ixz_kgm2: float = param(-0.00756, unit="kg m^2", symbol="IHxz", source=T1,
-                                        description="Handlebar/fork central inertia-tensor entry xz (Meijaard axes, z down)")
+                                        description="Handlebar/fork central inertia-tensor entry xz (Meijaard axes, z down)", le=1e5)
 
     # -- front wheel F ----------------------------------------------------------------
     front_wheel_radius_m: float = param(0.35, unit="m", symbol="rF", source=T1, gt=0,
-                                        description="Front wheel radius")
+                                        description="Front wheel radius", le=100.0)
     front_wheel_mass_kg: float = param(3.0, unit="kg", symbol="mF", source=T1, gt=0,
-                                       description="Front wheel mass")
+                                       description="Front wheel mass", le=1e4)
     front_wheel_Ixx_kgm2: float = param(0.1405, unit="kg m^2", symbol="IFxx", source=T1, gt=0,
-                                        description="Front wheel moment of inertia about a diameter (IFzz = IFxx)")
+                                        description="Front wheel moment of inertia about a diameter (IFzz = IFxx)", le=1e5)
     front_wheel_Iyy_kgm2: float = param(0.28, unit="kg m^2", symbol="IFyy", source=T1, gt=0,
-                                        description="Front wheel polar moment of inertia (about the axle)")
+                                        description="Front wheel polar moment of inertia (about the axle)", le=1e5)
 
     # -- conversions ------------------------------------------------------------------
     @classmethod

@@ -1,0 +1,31 @@
+# ttw REST service: builds the package (wheel, non-editable) and runs `ttw serve`.
+#   docker build -t ttw .
+#   docker run -p 8000:8000 -v ttw-data:/data ttw
+# Data (SQLite file, unless TTW_DATABASE_URL points elsewhere) lives in the /data volume.
+
+FROM python:3.11-slim AS build
+WORKDIR /src
+COPY pyproject.toml README.md ./
+COPY ttw_core ./ttw_core
+COPY app ./app
+COPY migrations ./migrations
+RUN pip wheel --no-cache-dir --no-deps --wheel-dir /wheels .
+
+FROM python:3.11-slim
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    TTW_DATA_DIR=/data \
+    TTW_HOST=0.0.0.0 \
+    TTW_PORT=8000
+COPY --from=build /wheels /wheels
+RUN pip install --no-cache-dir "$(ls /wheels/ttw-*.whl)[app]" \
+    && rm -rf /wheels \
+    && useradd --system --uid 10001 --home-dir /data ttw \
+    && mkdir -p /data && chown ttw /data
+USER ttw
+WORKDIR /data
+VOLUME ["/data"]
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
+    CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/v1/health', timeout=4)"
+CMD ["ttw", "serve"]

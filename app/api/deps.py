@@ -1,0 +1,62 @@
+"""Dependencies: settings, database session, services, write access."""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy.orm import Session
+
+from ..core.config import Settings
+from ..services.container import Services
+
+
+# Light dependencies are ``async def`` so that FastAPI runs them on the event loop instead of
+# hopping to the thread pool for each (they do no I/O).
+
+async def get_settings_dep(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+async def get_services(request: Request) -> Services:
+    services = getattr(request.app.state, "services", None)
+    if services is None:  # the lifespan has not run (e.g. a TestClient used without `with`)
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, "the service is starting")
+    return services
+
+
+async def get_db(services: Annotated[Services, Depends(get_services)]) -> AsyncIterator[Session]:
+    """One session per request; rolled back unless the service committed.
+
+    Creating a Session does no I/O (it connects on first use, in the route's thread).
+    """
+    session = services.db.sessionmaker()
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
+ServicesDep = Annotated[Services, Depends(get_services)]
+SessionDep = Annotated[Session, Depends(get_db)]
+
+_bearer = HTTPBearer(auto_error=False, description="Required for POST/PUT/DELETE when TTW_API_TOKEN is set")
+
+
+async def require_write_access(settings: SettingsDep,
+                         credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
+    """401 unless the bearer token matches TTW_API_TOKEN (constant-time); open when it is unset."""
+    if settings.api_token is None:
+        return
+    expected = settings.api_token.get_secret_value().encode()
+    given = credentials.credentials.encode() if credentials is not None else b""
+    if credentials is None or credentials.scheme.lower() != "bearer" or not secrets.compare_digest(given, expected):
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "missing or invalid bearer token",
+                            headers={"WWW-Authenticate": "Bearer"})
+
+
+WriteAccess = Depends(require_write_access)

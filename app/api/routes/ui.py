@@ -1,0 +1,72 @@
+"""The browser dashboard: ``/`` (one page), ``/static/...`` (its JS and CSS) and the plotly.js bundle.
+
+The dashboard is one more client of the REST API: it only calls ``/api/v1``. Nothing here is in
+the OpenAPI schema. plotly.js is served from the installed ``plotly`` Python package
+(``plotly/package_data/plotly.min.js``), never from a CDN: the machines have no internet.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib.util import find_spec
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Path as PathParam
+from fastapi.responses import FileResponse, HTMLResponse
+
+from ...services.results import package_version
+from ..router import API_PREFIX
+
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates"
+#: The dashboard's own files are revalidated on every load (ETag), so an upgrade never runs with stale JS;
+#: the 4.8 MB plotly bundle changes only with the plotly package and is cached for a day.
+STATIC_CACHE = "no-cache"
+VENDOR_CACHE = "public, max-age=86400"
+MEDIA_TYPES = {".js": "text/javascript; charset=utf-8", ".css": "text/css; charset=utf-8",
+               ".svg": "image/svg+xml", ".png": "image/png", ".ico": "image/x-icon"}
+
+router = APIRouter(include_in_schema=False)
+
+
+@lru_cache(maxsize=1)
+def plotly_bundle() -> Path | None:
+    """Path of ``plotly.min.js`` inside the installed plotly package (None without plotly)."""
+    spec = find_spec("plotly")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    path = Path(next(iter(spec.submodule_search_locations))) / "package_data" / "plotly.min.js"
+    return path if path.is_file() else None
+
+
+@lru_cache(maxsize=1)
+def _environment():
+    from jinja2 import Environment, FileSystemLoader, select_autoescape
+
+    return Environment(loader=FileSystemLoader(TEMPLATE_DIR), autoescape=select_autoescape(["html"]),
+                       trim_blocks=True, lstrip_blocks=True)
+
+
+@router.api_route("/", methods=["GET", "HEAD"], response_class=HTMLResponse)
+def dashboard() -> HTMLResponse:
+    html = _environment().get_template("index.html").render(
+        api_prefix=API_PREFIX, version=package_version(), plotly_available=plotly_bundle() is not None)
+    return HTMLResponse(html, headers={"Cache-Control": "no-cache"})
+
+
+@router.api_route("/static/vendor/plotly.min.js", methods=["GET", "HEAD"])
+def plotly_js() -> FileResponse:
+    path = plotly_bundle()
+    if path is None:
+        raise HTTPException(404, "plotly is not installed (pip install 'ttw[app]')")
+    return FileResponse(path, media_type=MEDIA_TYPES[".js"], headers={"Cache-Control": VENDOR_CACHE})
+
+
+@router.api_route("/static/{file_path:path}", methods=["GET", "HEAD"])
+def static_file(file_path: Annotated[str, PathParam(max_length=200)]) -> FileResponse:
+    """A file under ``app/static`` (no directory listing, nothing outside it)."""
+    path = (STATIC_DIR / file_path).resolve()
+    if not path.is_relative_to(STATIC_DIR) or not path.is_file() or path.suffix not in MEDIA_TYPES:
+        raise HTTPException(404, f"no static file {file_path!r}")
+    return FileResponse(path, media_type=MEDIA_TYPES[path.suffix], headers={"Cache-Control": STATIC_CACHE})

@@ -1,0 +1,61 @@
+"""Alembic, configured programmatically (works from a wheel: no alembic.ini needed).
+
+The scripts live in the top-level ``migrations`` package; ``migrations/alembic.ini`` is
+there for people who prefer the ``alembic`` command
+(``alembic -c migrations/alembic.ini upgrade head``, URL from ``TTW_DATABASE_URL``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from alembic import command
+from alembic.config import Config
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlalchemy import Engine
+
+
+def script_location() -> Path:
+    import migrations
+
+    return Path(migrations.__file__).resolve().parent
+
+
+def alembic_config(engine: Engine | None = None, url: str | None = None) -> Config:
+    """A Config pointing at the packaged scripts; ``engine`` (preferred) or ``url`` as target."""
+    cfg = Config()
+    cfg.set_main_option("script_location", str(script_location()))
+    if url is not None:
+        cfg.set_main_option("sqlalchemy.url", url.replace("%", "%%"))
+    if engine is not None:
+        cfg.attributes["engine"] = engine
+    return cfg
+
+
+def upgrade(engine: Engine, revision: str = "head") -> None:
+    """Upgrade the schema (creates every table on an empty database)."""
+    with engine.begin() as connection:
+        cfg = alembic_config()
+        cfg.attributes["connection"] = connection
+        command.upgrade(cfg, revision)
+
+
+def downgrade(engine: Engine, revision: str = "base") -> None:
+    with engine.begin() as connection:
+        cfg = alembic_config()
+        cfg.attributes["connection"] = connection
+        command.downgrade(cfg, revision)
+
+
+def current_revision(engine: Engine) -> str | None:
+    with engine.connect() as connection:
+        return MigrationContext.configure(connection).get_current_revision()
+
+
+def head_revision() -> str | None:
+    return ScriptDirectory.from_config(alembic_config()).get_current_head()
+
+
+def is_up_to_date(engine: Engine) -> bool:
+    return current_revision(engine) == head_revision()

@@ -1,0 +1,114 @@
+"""The ASGI application: ``app.main:app`` (``create_app()`` builds one).
+
+Importing this module builds no engine and touches no database: the lifespan creates the
+data directory, the engine, upgrades the schema to head (Alembic), purges cached results of
+other package versions, marks interrupted jobs failed and starts the job pool.
+``/`` and ``/static`` are reserved for the dashboard.
+"""
+
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+
+from .api.errors import register_exception_handlers
+from .api.middleware import BodySizeLimitMiddleware
+from .api.router import API_PREFIX, api_router
+from .api.routes import ui as dashboard_ui  # dashboard (issue 7): `/` and `/static`
+from .core.config import MB, Settings, get_settings
+from .services.results import package_version
+
+log = logging.getLogger("app")
+
+DESCRIPTION = """\
+Stability and validation studies of tilting vehicles (Amati et al. 2011, VSD 49(6)) over HTTP.
+
+* Speeds are km/h in every request and response; everything else is SI (names carry units).
+* Every analysis, simulation and fit is stored, keyed by a content hash of (model, parameters,
+  request, package version): an identical request answers `cached: true` without recomputing.
+* Long work answers **202** with a job id; poll `GET /api/v1/jobs/{id}`.
+* When the server has `TTW_API_TOKEN` set, POST/PUT/DELETE need `Authorization: Bearer <token>`.
+* Errors: 422 with the field path in `detail[].loc`; 404 unknown id; 409 conflict; 413 too large.
+"""
+
+TAGS = [
+    {"name": "service", "description": "Health and version"},
+    {"name": "catalog", "description": "Models and presets of the core"},
+    {"name": "vehicles", "description": "Stored parameter sets"},
+    {"name": "analyses", "description": "Root locus, decay rate, mode shapes"},
+    {"name": "simulations", "description": "Time histories"},
+    {"name": "logs", "description": "Track logs and the Eq. 9 fit"},
+    {"name": "jobs", "description": "Background work"},
+]
+
+
+def _build_services(settings: Settings):
+    from .db import migrate
+    from .db.session import create_database
+    from .services.container import Services
+    from .services.jobs import JobManager
+    from .services.results import ResultStore
+
+    settings.resolved_data_dir.mkdir(parents=True, exist_ok=True)
+    db = create_database(settings.resolved_database_url)
+    try:
+        if settings.migrate_on_start:
+            migrate.upgrade(db.engine)
+        store = ResultStore(db, memory_entries=settings.memory_cache_entries,
+                            memory_bytes=int(settings.memory_cache_mb * MB))
+        store.purge_other_versions()
+        jobs = JobManager(db, store, workers=settings.job_workers, heartbeat_s=settings.job_heartbeat_s,
+                          exclusive=settings.workers == 1)
+        jobs.start()
+    except Exception:
+        db.dispose()
+        raise
+    return Services(settings=settings, db=db, store=store, jobs=jobs)
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI):
+    services = _build_services(app.state.settings)
+    app.state.services = services
+    log.info("ttw %s serving with database %s", package_version(), services.db.url)
+    try:
+        yield
+    finally:
+        services.jobs.shutdown()
+        services.db.dispose()
+        app.state.services = None
+
+
+def _operation_id(route) -> str:
+    """OpenAPI operationId = the route function's name (``root_locus``, ``get_vehicle``): unique, readable."""
+    return route.name
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A configured application (no I/O until its lifespan starts)."""
+    settings = settings or get_settings()
+    app = FastAPI(title="ttw", version=package_version(), description=DESCRIPTION, openapi_tags=TAGS,
+                  lifespan=lifespan, generate_unique_id_function=_operation_id)
+    app.state.settings = settings
+    app.state.services = None
+    register_exception_handlers(app)
+    upload_limit = settings.max_upload_bytes + 1 * MB  # multipart framing and form fields
+
+    def limit_for(path: str) -> int:
+        if path.rstrip("/") == f"{API_PREFIX}/logs":
+            return upload_limit
+        return settings.max_request_bytes
+
+    app.add_middleware(BodySizeLimitMiddleware, limit_for=limit_for)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
+                           allow_headers=["Authorization", "Content-Type"])
+    app.include_router(api_router)
+    app.include_router(dashboard_ui.router)  # dashboard (issue 7): `/` and `/static`
+    return app
+
+
+app = create_app()

@@ -1,0 +1,80 @@
+"""Shared schema pieces: strict request base, complex numbers, error bodies, pages."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Generic, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class RequestModel(BaseModel):
+    """Base of every request body: unknown keys rejected, NaN/inf rejected."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ResponseModel(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+class Complex(BaseModel):
+    """A complex number [1/s for eigenvalues]."""
+
+    re: float
+    im: float
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"re": -2.61, "im": 8.34}]})
+
+
+class ErrorItem(BaseModel):
+    loc: list[str | int] = Field(description="Path of the offending field, e.g. [\"body\", \"parameters\", \"castor_trail_m\"]")
+    msg: str
+    type: str
+
+
+class ValidationErrorResponse(BaseModel):
+    """422: what is wrong and where (FastAPI's format, without the echoed input)."""
+
+    detail: list[ErrorItem]
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"detail": [
+        {"loc": ["body", "parameters", "castor_trail_m"], "msg": "Input should be less than 0.5",
+         "type": "less_than"}]}]})
+
+
+class ErrorResponse(BaseModel):
+    """4xx/5xx other than 422."""
+
+    detail: str
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"detail": "vehicle 12 not found"}]})
+
+
+#: A database id (bounded so that every backend can hold it).
+MAX_ID = 2**63 - 1
+DbId = Annotated[int, Field(ge=1, le=MAX_ID)]
+
+T = TypeVar("T")
+
+
+class Page(BaseModel, Generic[T]):
+    items: list[T]
+    total: int = Field(ge=0, description="Number of records (all pages)")
+
+
+def responses(*codes: int, extra: dict[int, dict[str, Any]] | None = None) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` for the error statuses a route can answer."""
+    text = {
+        400: "Malformed request (e.g. a body that is not UTF-8)",
+        401: "Missing or wrong bearer token (only when TTW_API_TOKEN is set)",
+        404: "Unknown id or name",
+        409: "Conflict (duplicate name, or the delete would orphan data)",
+        413: "Request body or upload above the limit",
+        501: "Feature not available in this build of the core",
+    }
+    out: dict[int | str, dict[str, Any]] = {}
+    for code in sorted({400, *codes}):
+        out[code] = {"model": ErrorResponse, "description": text.get(code, "Error")}
+    out[422] = {"model": ValidationErrorResponse, "description": "Invalid request: `loc` names the field"}
+    out.update(extra or {})
+    return out

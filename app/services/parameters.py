@@ -1,0 +1,162 @@
+"""Turning (model, preset, overrides) or a stored vehicle into a validated parameter set.
+
+Errors name the field the client sent (``["body", "parameters", "castor_trail_m"]``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any, Sequence
+
+from pydantic import ValidationError
+from sqlalchemy.orm import Session
+
+from ttw_core.models import MODELS, get_model_class
+from ttw_core.params.base import ParameterSet
+from ttw_core.params.presets import PRESETS
+
+from ..db.models import Vehicle
+from .errors import InvalidRequest, NotFound, pydantic_errors
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A model name, its validated parameters (``parameters_json``: the full set as JSON)
+    and its enabled effects (``effects``: ``[{"name", "parameters"}]``, validated)."""
+
+    model: str
+    params: ParameterSet
+    vehicle_id: int | None = None
+    parameters_json: dict[str, Any] = field(default=None, compare=False)  # type: ignore[assignment]
+    parameters_canonical: str = field(default=None, compare=False, repr=False)  # type: ignore[assignment]
+    effects: tuple[dict[str, Any], ...] = ()
+    version: int | None = None
+
+    def build(self):
+        """The core model with its effects."""
+        return build_with_effects(self.model, self.params, self.effects)
+
+    def task_inputs(self, inputs: dict[str, Any]) -> dict[str, Any]:
+        """Task inputs with the effects added (only when there are any, so keys of
+        effect-free requests do not change)."""
+        return {**inputs, "effects": list(self.effects)} if self.effects else inputs
+
+    def __post_init__(self) -> None:
+        from .results import canonical_json
+
+        if self.parameters_json is None:
+            object.__setattr__(self, "parameters_json", self.params.model_dump(mode="json"))
+        if self.parameters_canonical is None:
+            object.__setattr__(self, "parameters_canonical", canonical_json(self.parameters_json))
+
+
+def resolve_parameters(model: str | None, preset: str | None, overrides: dict[str, Any] | None,
+                       *, loc: Sequence[str | int] = ("body",)) -> Resolved:
+    """Validate a model/preset/overrides triple (422 naming the field otherwise).
+
+    Memoised on the canonical JSON of the overrides (parameter sets are immutable), so the
+    repeated requests a cache serves do not re-validate the same set.
+    """
+    from .results import canonical_json
+
+    try:
+        memo_key = canonical_json(overrides or {})
+    except (TypeError, ValueError):
+        return _resolve(model, preset, overrides, tuple(loc))
+    return _resolve_memo(model, preset, memo_key, tuple(loc))
+
+
+@lru_cache(maxsize=512)
+def _resolve_memo(model: str | None, preset: str | None, overrides_json: str, loc: tuple) -> Resolved:
+    import json
+
+    return _resolve(model, preset, json.loads(overrides_json), loc)
+
+
+def _resolve(model: str | None, preset: str | None, overrides: dict[str, Any] | None, loc_: tuple) -> Resolved:
+    loc = list(loc_)
+    if preset is not None:
+        if preset not in PRESETS:
+            raise InvalidRequest.at([*loc, "preset"], f"unknown preset {preset!r}; known presets: {sorted(PRESETS)}")
+        p = PRESETS[preset]
+        if model is not None and model != p.model:
+            raise InvalidRequest.at([*loc, "model"], f"preset {preset!r} is for model {p.model!r}, not {model!r}")
+        model = p.model
+    if model is None:
+        raise InvalidRequest.at([*loc, "model"], "give a model or a preset")
+    if model not in MODELS:
+        raise InvalidRequest.at([*loc, "model"], f"unknown model {model!r}; known models: {sorted(MODELS)}")
+    cls = get_model_class(model)
+    try:
+        if preset is not None:
+            params = PRESETS[preset].params.with_overrides(overrides or {})
+        else:
+            params = cls.parameter_class.model_validate(overrides or {})
+    except ValidationError as exc:
+        raise InvalidRequest(pydantic_errors(exc, [*loc, "parameters"])) from None
+    except (ValueError, TypeError, ArithmeticError) as exc:  # a validator that raised outside pydantic
+        raise InvalidRequest.at([*loc, "parameters"], str(exc)) from None
+    return Resolved(model, params)
+
+
+def validate_effects(model: str, items: Sequence[Any] | None, loc: Sequence[str | int] = ("body", "effects")
+                     ) -> tuple[dict[str, Any], ...]:
+    """Effects as validated, canonical JSON dicts (422 naming the effect and parameter otherwise)."""
+    if not items:
+        return ()
+    from ttw_core.effects import EffectParameterError, effect_from_dict
+
+    out = []
+    names = []
+    for i, item in enumerate(items):
+        data = item.model_dump() if hasattr(item, "model_dump") else dict(item)
+        try:
+            eff = effect_from_dict(data)
+        except KeyError as exc:
+            raise InvalidRequest.at([*loc, i, "name"], str(exc.args[0] if exc.args else exc)) from None
+        except (EffectParameterError, ValueError, TypeError) as exc:
+            raise InvalidRequest.at([*loc, i, "parameters"], str(exc)) from None
+        if model not in getattr(eff, "applies_to", (model,)):
+            raise InvalidRequest.at([*loc, i, "name"], f"effect {eff.name!r} does not apply to model {model!r}")
+        if eff.name in names:
+            raise InvalidRequest.at([*loc, i, "name"], f"effect {eff.name!r} given twice")
+        names.append(eff.name)
+        out.append(eff.to_dict())
+    return tuple(out)
+
+
+def build_with_effects(model: str, params: ParameterSet, effects: Sequence[dict[str, Any]] = ()):
+    from ttw_core.effects import effects_from_dicts
+    from ttw_core.models import build_model
+
+    return build_model(model, params, effects_from_dicts(effects) if effects else ())
+
+
+def resolve_vehicle(session: Session, vehicle_id: int, *, loc: Sequence[str | int] = ("body", "vehicle_id")) -> Resolved:
+    """Parameters of a stored vehicle (404 if unknown)."""
+    vehicle = session.get(Vehicle, vehicle_id)
+    if vehicle is None:
+        raise NotFound("vehicle", vehicle_id)
+    if vehicle.model not in MODELS:
+        raise InvalidRequest.at(list(loc), f"vehicle {vehicle_id} uses model {vehicle.model!r}, which this build does not have")
+    try:
+        params = get_model_class(vehicle.model).parameter_class.model_validate(vehicle.parameters)
+    except ValidationError as exc:
+        raise InvalidRequest([{**e, "msg": f"stored parameters of vehicle {vehicle_id} are no longer valid: {e['msg']}"}
+                              for e in pydantic_errors(exc, list(loc))]) from None
+    return Resolved(vehicle.model, params, vehicle.id, effects=tuple(vehicle.effects or ()),
+                    version=vehicle.version)
+
+
+def resolve_spec(session: Session, spec: Any) -> Resolved:
+    """A request with ``vehicle_id`` or inline ``model``/``preset``/``parameters``/``effects``."""
+    if spec.vehicle_id is not None:
+        return resolve_vehicle(session, spec.vehicle_id)
+    resolved = resolve_parameters(spec.model, spec.preset, spec.parameters)
+    effects = validate_effects(resolved.model, getattr(spec, "effects", None))
+    if effects:
+        from dataclasses import replace
+
+        resolved = replace(resolved, effects=effects)
+    return resolved

@@ -1,0 +1,147 @@
+// The REST client of the dashboard: every call goes through /api/v1 (no private back door).
+//
+// * call(method, path, {json, form, query, progress}) -> parsed body; throws ApiError on >= 400.
+//   A 202 (background job) is followed: /jobs/{id} is polled, `progress(fraction, state)` is called,
+//   and the job's result is returned (or its error thrown as the ApiError the synchronous call would give).
+// * capabilities() reads /openapi.json once: which endpoints this server has (the validation loop
+//   lands later; views ask `has("post", "/diagnoses")` and explain what is missing).
+// * A bearer token (TTW_API_TOKEN on the server) is asked for on the first 401 and kept for the tab.
+
+export const API = document.body.dataset.api || "/api/v1";
+
+export class ApiError extends Error {
+  constructor(status, detail, path) {
+    super(ApiError.text(status, detail, path));
+    this.status = status;
+    this.detail = detail;
+    this.path = path;
+  }
+
+  /** 422 items ({loc, msg, type}) or []. */
+  get items() {
+    return Array.isArray(this.detail) ? this.detail : [];
+  }
+
+  /** True when the route itself is missing (FastAPI's bare 404 / 405), not an unknown id. */
+  get missingRoute() {
+    return (this.status === 404 && this.detail === "Not Found") || this.status === 405;
+  }
+
+  static text(status, detail, path) {
+    if (Array.isArray(detail)) {
+      return detail.map((d) => `${(d.loc || []).filter((p) => p !== "body").join(".") || "request"}: ${d.msg}`).join("; ");
+    }
+    if (status === 0) return `no answer from the server (${path})`;
+    const text = typeof detail === "string" ? detail : JSON.stringify(detail);
+    return `${status}: ${text}`;
+  }
+}
+
+let token = sessionStorage.getItem("ttw-token") || "";
+export function setToken(value) {
+  token = value || "";
+  if (token) sessionStorage.setItem("ttw-token", token);
+  else sessionStorage.removeItem("ttw-token");
+}
+
+function url(path, query) {
+  const base = path.startsWith("/api/") || path.startsWith("/openapi") ? path : API + path;
+  if (!query) return base;
+  const q = new URLSearchParams();
+  for (const [k, v] of Object.entries(query)) if (v !== undefined && v !== null) q.set(k, String(v));
+  const s = q.toString();
+  return s ? `${base}?${s}` : base;
+}
+
+async function raw(method, path, { json, form, query } = {}) {
+  const headers = {};
+  let body;
+  if (json !== undefined) {
+    headers["Content-Type"] = "application/json";
+    body = JSON.stringify(json);
+  } else if (form !== undefined) {
+    body = form;
+  }
+  if (token && method !== "GET") headers.Authorization = `Bearer ${token}`;
+  let response;
+  try {
+    response = await fetch(url(path, query), { method, headers, body });
+  } catch (err) {
+    throw new ApiError(0, String(err), path);
+  }
+  const type = response.headers.get("content-type") || "";
+  let data = null;
+  if (response.status !== 204) data = type.includes("json") ? await response.json() : await response.text();
+  return { status: response.status, data, headers: response.headers };
+}
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+/** Poll a job until it ends; returns its result. */
+export async function waitForJob(statusUrl, progress) {
+  let delay = 150;
+  for (;;) {
+    const r = await raw("GET", statusUrl);
+    if (r.status >= 400) throw new ApiError(r.status, r.data && r.data.detail, statusUrl);
+    const job = r.data;
+    if (progress) progress(job.progress ?? 0, job.state, job);
+    if (job.state === "succeeded") return job.result;
+    if (job.state === "failed") {
+      const e = job.error || {};
+      throw new ApiError(e.status_code || 500, e.detail ?? "job failed", statusUrl);
+    }
+    await sleep(delay);
+    delay = Math.min(1000, delay * 1.5);
+  }
+}
+
+let askToken = null; // set by main.js: () => Promise<string|null>
+export function onTokenNeeded(fn) { askToken = fn; }
+
+export async function call(method, path, opts = {}) {
+  let r = await raw(method, path, opts);
+  if (r.status === 401 && askToken) {
+    const t = await askToken();
+    if (t) {
+      setToken(t);
+      r = await raw(method, path, opts);
+    }
+  }
+  if (r.status === 202 && r.data && r.data.status_url) {
+    if (opts.progress) opts.progress(0, r.data.state, r.data);
+    const result = await waitForJob(r.data.status_url, opts.progress);
+    return opts.withJob ? { result, job: r.data } : result;
+  }
+  if (r.status >= 400) throw new ApiError(r.status, r.data && typeof r.data === "object" ? r.data.detail : r.data, path);
+  return opts.withJob ? { result: r.data, job: null } : r.data;
+}
+
+export const get = (path, query) => call("GET", path, { query });
+export const post = (path, json, opts = {}) => call("POST", path, { ...opts, json });
+
+let caps = null;
+const norm = (p) => p.replace(/\{[^}]+\}/g, "{}");
+
+/** The set of "METHOD /api/v1/path" this server documents (path parameters as {}). */
+export async function capabilities() {
+  if (!caps) {
+    caps = (async () => {
+      try {
+        const r = await raw("GET", "/openapi.json");
+        const out = new Set();
+        for (const [p, ops] of Object.entries((r.data && r.data.paths) || {})) {
+          for (const m of Object.keys(ops)) out.add(`${m.toUpperCase()} ${norm(p)}`);
+        }
+        return out;
+      } catch (err) {
+        return new Set();
+      }
+    })();
+  }
+  return caps;
+}
+
+/** Does the server have `method path` (path relative to /api/v1, e.g. "/diagnoses/{id}/accept")? */
+export async function has(method, path) {
+  return (await capabilities()).has(`${method.toUpperCase()} ${norm(API + path)}`);
+}

@@ -1,0 +1,165 @@
+// Small DOM helpers shared by the views: elements, messages, 422 placement, progress, tables, CSV.
+
+export const $ = (sel, root = document) => root.querySelector(sel);
+export const $$ = (sel, root = document) => Array.from(root.querySelectorAll(sel));
+
+/** el("td", {class: "num", text: "1.2"}, child, ...) */
+export function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === "text") node.textContent = v;
+    else if (k === "class") node.className = v;
+    else if (k === "dataset") Object.assign(node.dataset, v);
+    else if (k.startsWith("on") && typeof v === "function") node.addEventListener(k.slice(2), v);
+    else if (v === true) node.setAttribute(k, "");
+    else node.setAttribute(k, String(v));
+  }
+  for (const c of children.flat()) {
+    if (c === null || c === undefined || c === false) continue;
+    node.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return node;
+}
+
+export const DEG = 180 / Math.PI;
+
+/** Number formatting for tables: `digits` significant digits, '-' for null/NaN. */
+export function fmt(x, digits = 4) {
+  if (x === null || x === undefined || (typeof x === "number" && !Number.isFinite(x))) return "–";
+  if (typeof x !== "number") return String(x);
+  if (x === 0) return "0";
+  const a = Math.abs(x);
+  if (a >= 1e5 || a < 1e-3) return x.toExponential(digits - 1);
+  return String(Number(x.toPrecision(digits)));
+}
+
+/** "1.23 ± 0.04" */
+export function pm(x, se, digits = 4, seDigits = 2) {
+  if (se === null || se === undefined || !Number.isFinite(se)) return fmt(x, digits);
+  return `${fmt(x, digits)} ± ${fmt(se, seDigits)}`;
+}
+
+/** A message box: kind in info|ok|warn|error; text or nodes. Empty clears it. */
+export function message(box, kind, ...content) {
+  if (!box) return;
+  box.replaceChildren(...content.flat().filter((c) => c !== null && c !== undefined));
+  box.className = `msg ${content.length ? kind : ""}`;
+  box.hidden = content.length === 0;
+}
+
+export function clearErrors(root) {
+  for (const e of $$(".field-error", root)) e.remove();
+  for (const e of $$(".invalid", root)) e.classList.remove("invalid");
+}
+
+/**
+ * Put each 422 item next to the input whose data-loc is the longest prefix of its loc
+ * (loc without "body", joined by "."; `normalize(loc)` may rewrite it first, e.g. to drop the tag of a
+ * discriminated union). Returns the items that found no field.
+ */
+export function placeErrors(root, items, { note, normalize } = {}) {
+  const fields = $$("[data-loc]", root);
+  const left = [];
+  for (const item of items) {
+    let loc = (item.loc || []).filter((p) => p !== "body").map(String);
+    if (normalize) loc = normalize(loc);
+    let best = null;
+    let bestLen = -1;
+    for (const f of fields) {
+      const parts = f.dataset.loc.split(".");
+      if (parts.length > loc.length || parts.length <= bestLen) continue;
+      if (parts.every((p, i) => p === loc[i])) {
+        best = f;
+        bestLen = parts.length;
+      }
+    }
+    if (!best) {
+      left.push(item);
+      continue;
+    }
+    best.classList.add("invalid");
+    const extra = note ? note(best, item) : "";
+    const text = (bestLen < loc.length ? `${loc.slice(bestLen).join(".")}: ` : "") + item.msg + extra;
+    const anchor = best.closest(".field") || best;
+    anchor.append(el("div", { class: "field-error", role: "alert", text }));
+  }
+  return left;
+}
+
+/** Progress bar wrapper: show(fraction, text), done(). */
+export function progressBar(node) {
+  const bar = $("progress", node);
+  const label = $(".progress-label", node);
+  return {
+    start(text = "working") {
+      node.hidden = false;
+      node.dataset.seen = "1";
+      bar.removeAttribute("value");
+      label.textContent = text;
+    },
+    update(fraction, text) {  // a background job reported progress
+      node.hidden = false;
+      node.dataset.seen = "1";
+      node.dataset.job = "1";
+      bar.max = 1;
+      bar.value = Math.max(0, Math.min(1, fraction || 0));
+      label.textContent = `${text || ""} ${Math.round((fraction || 0) * 100)} %`.trim();
+    },
+    done() {
+      node.hidden = true;
+    },
+  };
+}
+
+/** table(["a", "b"], [[1, 2]], {numeric: [1]}) -> <table> */
+export function table(header, rows, { className = "data", title } = {}) {
+  const thead = el("thead", {}, el("tr", {}, header.map((h) => el("th", { text: h }))));
+  const tbody = el("tbody", {}, rows.map((r) => el("tr", r.attrs || {}, (r.cells || r).map((c) =>
+    c instanceof Node ? el("td", {}, c) : el("td", { class: typeof c === "number" ? "num" : "", text: typeof c === "number" ? fmt(c) : (c ?? "–") })))));
+  return el("table", { class: className, title }, thead, tbody);
+}
+
+function csvCell(v) {
+  if (v === null || v === undefined || (typeof v === "number" && !Number.isFinite(v))) return "";
+  const s = String(v);
+  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+}
+
+export function toCsv(header, rows) {
+  return [header, ...rows].map((r) => r.map(csvCell).join(",")).join("\n") + "\n";
+}
+
+export function download(filename, text, type = "text/csv") {
+  const blob = new Blob([text], { type });
+  const a = el("a", { href: URL.createObjectURL(blob), download: filename });
+  document.body.append(a);
+  a.click();
+  setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
+}
+
+export function num(input) {
+  const v = input.value.trim();
+  return v === "" ? null : Number(v);
+}
+
+/** "15, 29 46" -> [15, 29, 46]; throws on junk. */
+export function numberList(text) {
+  const parts = text.split(/[\s,;]+/).filter(Boolean);
+  const out = parts.map(Number);
+  if (out.some((x) => !Number.isFinite(x))) throw new Error(`not a list of numbers: ${text}`);
+  return out;
+}
+
+/** Run an async action with a busy button; errors go to `onError`. */
+export async function busy(button, action, onError) {
+  if (button) button.disabled = true;
+  try {
+    return await action();
+  } catch (err) {
+    if (onError) onError(err);
+    else throw err;
+  } finally {
+    if (button) button.disabled = false;
+  }
+}

@@ -1,0 +1,407 @@
+// Validation loop: shipped studies (GET /studies, POST /studies/{name}/load), comparison (POST /comparisons),
+// diagnosis as a job (POST /diagnoses), accept (POST /diagnoses/{id}/accept), error history
+// (GET /vehicles/{id}/history) and the effects registry (GET /effects).
+//
+// The view reads /openapi.json and says which of these endpoints a server lacks instead of failing.
+// Shapes: app/schemas/validation.py (ComparisonOut.result is the core's Comparison.to_dict(), the job result
+// of a diagnosis is DiagnosisOut, accept answers AcceptOut, history HistoryOut); optional fields via `pick`.
+
+import { ApiError, get, has, post } from "../api.js";
+import { $, busy, clearErrors, download, el, fmt, message, placeErrors, pm, progressBar, table, toCsv } from "../ui.js";
+import { refreshCatalog, select, state, storedId } from "../state.js";
+import { axis, clear, draw, layout, modeColour } from "../plots.js";
+import { changed as logsChanged, listLogs } from "./logdata.js";
+
+const box = $("#val-msg");
+const NEEDS = [
+  ["get", "/studies", "shipped studies"],
+  ["post", "/studies/{name}/load", "loading a study"],
+  ["post", "/comparisons", "comparison"],
+  ["post", "/diagnoses", "diagnosis"],
+  ["post", "/diagnoses/{id}/accept", "accepting a candidate"],
+  ["get", "/vehicles/{id}/history", "error history"],
+  ["get", "/effects", "effects list"],
+];
+let available = {};      // "get /studies" -> bool
+let studies = [];
+let lastComparison = null;
+let lastDiagnosis = null;
+let vehicleLogs = [];
+let shownFor = null;     // the vehicle id the results on screen belong to
+
+const can = (m, p) => available[`${m} ${p}`];
+const listOf = (r, ...keys) => (Array.isArray(r) ? r : keys.map((k) => r && r[k]).find(Array.isArray) || []);
+/** The first defined field of `obj` among `keys` (the validation schemas are read defensively). */
+const pick = (obj, ...keys) => { for (const k of keys) if (obj && obj[k] !== undefined && obj[k] !== null) return obj[k]; return undefined; };
+
+async function detect() {
+  const missing = [];
+  for (const [m, p, what] of NEEDS) {
+    available[`${m} ${p}`] = await has(m, p);
+    if (!available[`${m} ${p}`]) missing.push(`${m.toUpperCase()} /api/v1${p} (${what})`);
+  }
+  const note = $("#val-missing");
+  if (missing.length) {
+    message(note, "warn", "Not available on this server yet – the validation loop needs:\n" + missing.map((x) => `• ${x}`).join("\n")
+      + "\nThe rest of the dashboard works without them.");
+  } else {
+    message(note, "");
+  }
+  $("#study-load").disabled = !can("post", "/studies/{name}/load");
+  $("#val-compare").disabled = !can("post", "/comparisons");
+  $("#val-diagnose").disabled = !can("post", "/diagnoses");
+}
+
+async function loadStudies() {
+  if (!can("get", "/studies")) return;
+  studies = listOf(await get("/studies"), "items", "studies").map((s) => (typeof s === "string" ? { name: s } : s));
+  const sel = $("#study-select");
+  const keep = sel.value;
+  sel.replaceChildren(el("option", { value: "", text: "–" }), ...studies.map((s) => el("option", { value: s.name, text: s.name })));
+  if (studies.some((s) => s.name === keep)) sel.value = keep;
+  describeStudy();
+}
+
+function describeStudy() {
+  const s = studies.find((x) => x.name === $("#study-select").value);
+  $("#study-desc").textContent = s ? [s.description, s.preset && `vehicle under test: ${s.preset}`,
+    pick(s, "n_logs") !== undefined && `${s.n_logs} logs`, pick(s, "speeds_kmh") && `at ${s.speeds_kmh.map((v) => fmt(v, 4)).join(", ")} km/h`]
+    .filter(Boolean).join(" · ") : "";
+}
+
+async function loadEffects() {
+  if (!can("get", "/effects")) return;
+  const effects = listOf(await get("/effects"), "items", "effects");
+  const rows = effects.map((e) => [e.name, (e.applies_to || []).join(", "),
+    (e.parameters || []).map((p) => `${p.name} [${p.unit}]`).join(", "), e.linear === false ? "nonlinear" : "linear"]);
+  $("#effects-list").replaceChildren(table(["effect", "models", "parameters", ""], rows));
+  const node = $("#diag-effects");
+  const ticked = new Map(Array.from(node.querySelectorAll("input")).map((i) => [i.value, i.checked]));
+  const usable = effects.filter((e) => !state.model || !e.applies_to || e.applies_to.includes(state.model));
+  node.replaceChildren(...usable.map((e) => el("label", { title: e.description },
+    el("input", { type: "checkbox", value: e.name, checked: ticked.get(e.name) ?? true }), ` ${e.name}${e.linear === false ? " (nonlinear)" : ""}`)));
+  if (!usable.length) node.append(el("span", { class: "hint", text: "no effect applies to this model" }));
+}
+
+async function refreshVehicleLogs() {
+  const id = storedId();
+  const node = $("#val-logs");
+  if (!id) {
+    vehicleLogs = [];
+    node.replaceChildren(el("span", { class: "hint", text: "Validation works on a stored vehicle: load a study, or save the vehicle in the Vehicle view." }));
+    return;
+  }
+  vehicleLogs = await listLogs({ vehicle_id: id });
+  node.replaceChildren(...(vehicleLogs.length ? vehicleLogs.map((l) => el("label", {},
+    el("input", { type: "checkbox", value: String(l.id), checked: true }), ` #${l.id} ${l.name} (${l.speed_kmh} km/h)`))
+    : [el("span", { class: "hint", text: "This vehicle has no logs: load a study or upload logs (Logs view, “attach”)." })]));
+}
+
+/** {vehicle_id} and, only when some logs are unticked, log_ids (LogSelection). */
+function loopBody() {
+  const id = storedId();
+  if (!id) throw new Error("Choose a stored vehicle (or load a study, which creates one).");
+  const ticked = Array.from($("#val-logs").querySelectorAll("input:checked")).map((i) => Number(i.value));
+  const body = { vehicle_id: id };
+  if (ticked.length !== vehicleLogs.length) body.log_ids = ticked;
+  return body;
+}
+
+/** DiagnosisRequest: effects only when some are unticked, recalibrate only when typed. */
+function diagnosisBody() {
+  const body = loopBody();
+  const boxes = Array.from($("#diag-effects").querySelectorAll("input"));
+  const ticked = boxes.filter((i) => i.checked).map((i) => i.value);
+  if (ticked.length !== boxes.length) body.effects = ticked;
+  const recal = $("#diag-recal").value.trim();
+  if (recal) body.recalibrate = recal.split(/[\s,;]+/).filter(Boolean);
+  return body;
+}
+
+function fail(err) {
+  clearErrors($("#view-validation"));
+  if (err instanceof ApiError && err.missingRoute) {
+    message(box, "warn", `This server does not have ${err.path} yet.`);
+  } else if (err instanceof ApiError && err.status === 422) {
+    const left = placeErrors($("#view-validation aside"), err.items);
+    message(box, "error", left.length ? ApiError.text(422, left) : "See the marked fields.");
+  } else {
+    message(box, "error", err.message);
+  }
+}
+
+async function loadStudy() {
+  const name = $("#study-select").value;
+  if (!name) { message(box, "warn", "Choose a study first."); return; }
+  const path = `/studies/${encodeURIComponent(name)}/load`;
+  let r;
+  try {
+    r = await post(path, {});
+  } catch (err) {
+    if (!(err instanceof ApiError) || err.status !== 409) throw err;
+    // a vehicle of the default name exists: make another one
+    r = await post(path, { vehicle_name: `study ${name} ${new Date().toISOString().slice(0, 19).replace("T", " ")}` });
+  }
+  await refreshCatalog();
+  await select(`vehicle:${r.vehicle_id}`);
+  logsChanged();
+  await refreshVehicleLogs();
+  message(box, "ok", `Loaded study “${r.study || name}”: vehicle #${r.vehicle_id} with ${(r.log_ids || []).length} log(s). `
+    + "Compare or diagnose it now.");
+  await refreshHistory();
+}
+
+/** c: the core's comparison (ComparisonOut.result); meta: the ComparisonOut (id, version, total_error). */
+function renderComparison(c, meta = {}) {
+  lastComparison = c;
+  shownFor = storedId();
+  $("#val-placeholder").hidden = true;
+  const total = pick(meta, "total_error") ?? pick(c, "total_error");
+  const floor = pick(c, "noise_floor");
+  const failures = c.failures || [];
+  $("#val-summary").replaceChildren(
+    el("div", {}, meta.version ? `Version ${meta.version}${meta.id ? ` (comparison #${meta.id})` : ""}: ` : "",
+      "total error (mean NRMSE) ", el("b", { id: "val-total", text: fmt(total, 4) }), " · noise floor ", el("b", { text: fmt(floor, 4) }),
+      total && floor ? ` · ${fmt(total / floor, 3)}× the floor` : "",
+      Object.keys(c.calibrated || {}).length ? ` · calibrated: ${Object.entries(c.calibrated).map(([k, v]) => `${k} = ${pm(v.value, v.se)}`).join(", ")}` : ""),
+    el("h3", { text: "Where it fails" }),
+    failures.length ? el("ol", { id: "val-failures" }, failures.map((f) => el("li", { text: f })))
+      : el("p", { class: "hint", text: "Nowhere: every channel is within 1.5× its noise floor and no pole differs significantly." }));
+  const logRows = (c.logs || []).map((l) => ({
+    attrs: { class: (l.channels || []).some((ch) => ch.nrmse > 1.5 * ch.noise_floor_nrmse) ? "bad" : "" },
+    cells: [l.name, l.speed_kmh, l.nrmse,
+            (l.channels || []).map((ch) => `${ch.channel}: ${fmt(ch.nrmse, 3)} (floor ${fmt(ch.noise_floor_nrmse, 2)})`).join("; "),
+            l.pulse ? `${fmt(pick(l.pulse, "peak_nm"), 3)} N m, ${fmt(pick(l.pulse, "duration_s"), 3)} s at ${fmt(pick(l.pulse, "start_s"), 3)} s` : "–",
+            Object.entries(l.ljung_box_pvalue || {}).map(([k, p]) => `${k} ${fmt(p, 2)}`).join(", ")],
+  }));
+  $("#val-log-table").replaceChildren(table(["log", "km/h", "NRMSE", "per channel", "fitted pulse", "Ljung–Box p"], logRows));
+  const modeRows = [];
+  for (const l of c.logs || []) {
+    for (const m of l.modes || []) {
+      modeRows.push({ attrs: { class: m.significant ? "bad" : "" }, cells: [
+        l.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(m.label)}` }), m.label),
+        pm(m.measured_frequency_hz, m.measured_frequency_hz_se), m.model_frequency_hz, m.frequency_difference_hz,
+        pm(m.measured_real_part_per_s, m.measured_real_part_per_s_se), m.model_real_part_per_s, m.real_part_difference_per_s,
+        `${fmt(m.z_frequency, 2)} / ${fmt(m.z_real_part, 2)}`, m.significant ? "yes" : "no"] });
+    }
+  }
+  $("#val-mode-table").replaceChildren(modeRows.length
+    ? table(["log", "mode", "measured f [Hz]", "model f", "Δf", "measured Re [1/s]", "model Re", "ΔRe", "z (f / Re)", "significant"], modeRows)
+    : el("p", { class: "hint", text: "No pole comparison (no resolved Eq. 9 modes)." }));
+  renderWindows(c);
+  $("#val-csv").disabled = false;
+}
+
+const SHORT_CH = { steer_angle: "δ", tilt_lever_angle: "φl", roll_angle: "φ" };
+
+/** Heat map of the free-decay error per 0.5 s window: one row per log and channel, windows counted from
+ *  each log's free-decay start. */
+function renderWindows(c) {
+  const rows = [];
+  let n = 0;
+  let width = 0.5;
+  for (const l of c.logs || []) {
+    const byCh = {};
+    for (const w of l.windows || []) (byCh[w.channel] ||= []).push(w);
+    for (const [ch, ws] of Object.entries(byCh)) {
+      ws.sort((a, b) => a.start_s - b.start_s);
+      width = ws[0].stop_s - ws[0].start_s || width;
+      rows.push({ label: `${l.name.replace(/\.csv$/, "")} · ${SHORT_CH[ch] || ch}`, ws });
+      n = Math.max(n, ws.length);
+    }
+  }
+  const node = $("#val-windows");
+  if (!rows.length) { clear(node); return; }
+  const xs = Array.from({ length: n }, (_, k) => (k + 0.5) * width);
+  const z = rows.map((r) => xs.map((_, k) => (r.ws[k] ? r.ws[k].rms_residual_sigmas : null)));
+  const text = rows.map((r) => xs.map((_, k) => (r.ws[k] ? `${fmt(r.ws[k].start_s, 3)}–${fmt(r.ws[k].stop_s, 3)} s` : "")));
+  draw(node, [{ type: "heatmap", x: xs, y: rows.map((r) => r.label), z, text, zmin: 0, zmax: 4,
+                colorscale: [[0, "#f7fbff"], [0.25, "#f7fbff"], [0.5, "#fdd49e"], [0.75, "#fc8d59"], [1, "#b30000"]],
+                colorbar: { title: { text: "σ" }, thickness: 10, tickvals: [0, 1, 2, 3, 4], ticktext: ["0", "1", "2", "3", "≥4"] },
+                hovertemplate: "%{y}<br>%{text}<br>%{z:.2f} noise σ<extra></extra>" }],
+       layout({ title: { text: "Where it fails: RMS residual per window [noise σ] (> 2 fails)", font: { size: 12 } },
+                xaxis: axis("Time after the free-decay start [s]"), yaxis: axis("", { automargin: true, tickfont: { size: 10 } }),
+                margin: { l: 10, r: 10, t: 30, b: 44 } }), "where-it-fails");
+}
+
+async function compare() {
+  const bar = progressBar($("#val-progress"));
+  bar.start("comparing");
+  try {
+    const c = await post("/comparisons", loopBody(), { progress: (f, s) => bar.update(f, s) });
+    renderComparison(c.result || c, c);
+    message(box, "ok", "Comparison done.");
+    await refreshHistory();
+  } finally {
+    bar.done();
+  }
+}
+
+function renderDiagnosis(d, jobId) {
+  lastDiagnosis = { ...d, _id: pick(d, "id", "diagnosis_id") ?? jobId };
+  shownFor = storedId();
+  $("#val-placeholder").hidden = true;
+  const verdict = pick(d, "verdict") || "?";
+  const node = $("#diag-verdict");
+  node.hidden = false;
+  node.replaceChildren(
+    el("span", { class: `badge ${verdict}`, id: "diag-verdict-badge", text: verdict.replace("_", " ") }),
+    el("b", { text: `Diagnosis of vehicle #${pick(d, "vehicle_id") ?? storedId()}${d.version ? ` version ${d.version}` : ""}` }),
+    el("small", { text: ` · baseline error ${fmt(pick(d, "baseline_error"), 4)}, noise floor ${fmt(pick(d, "noise_floor"), 4)}`
+      + ` · ${pick(d, "criterion") || ""}${pick(d, "seconds") ? ` · ${fmt(d.seconds, 3)} s` : ""}` }),
+    el("p", { text: pick(d, "explanation") || "" }));
+  const cands = d.candidates || [];
+  const canAccept = can("post", "/diagnoses/{id}/accept");
+  const rows = cands.map((c, i) => ({
+    attrs: { class: i === 0 ? "best" : "", dataset: { candidate: c.name } },
+    cells: [i + 1,
+            el("button", { type: "button", class: i === 0 ? "small primary" : "small", disabled: !canAccept || !!d.accepted_candidate,
+                           title: canAccept ? "Store the vehicle with this candidate as a new version" : "POST /diagnoses/{id}/accept is not available yet",
+                           dataset: { accept: c.name },
+                           text: d.accepted_candidate === c.name ? `Accepted (version ${d.accepted_version ?? "?"})` : "Accept" }),
+            el("span", {}, c.name, el("small", { text: ` ${c.kind}` })),
+            el("span", { class: "values", title: Object.keys(c.values || {}).join(", ") },
+               Object.entries(c.values || {}).map(([k, v]) => {
+                 const short = k === c.name ? "" : `${k.startsWith(`${c.name}.`) ? k.slice(c.name.length + 1) : k} = `;
+                 return `${short}${pm(v, (c.standard_errors || {})[k], 4, 2)}`;
+               }).join("; ") || "–"),
+            pick(c, "error_after"), pick(c, "error_reduction") !== undefined ? `${fmt(100 * c.error_reduction, 3)} %` : "–",
+            pick(c, "criterion_difference", "delta_bic"),
+            c.identifiability ? el("span", { title: `max |correlation| ${fmt(c.identifiability.max_abs_correlation, 3)}, `
+                                              + `Fisher condition ${fmt(c.identifiability.fisher_condition, 3)}` },
+                                    c.identifiability.identifiable ? "yes" : "no") : "–"],
+  }));
+  $("#diag-candidates").replaceChildren(cands.length
+    ? table(["#", "", "candidate", "fitted value ± s.e.", "error after", "error reduction", "Δ criterion", "identifiable?"], rows,
+            { title: "Ranked by the criterion difference against the current model (negative = better)" })
+    : el("p", { class: "hint", text: "No candidate could be fitted." }));
+}
+
+async function diagnose() {
+  const bar = progressBar($("#val-progress"));
+  bar.start("queued");
+  try {
+    const { result, job } = await post("/diagnoses", diagnosisBody(), { withJob: true, progress: (f, s, j) => bar.update(f, pick(j, "message") || s) });
+    renderDiagnosis(pick(result, "diagnosis") || result, job && job.job_id);
+    message(box, "ok", "Diagnosis done.");
+  } finally {
+    bar.done();
+  }
+}
+
+async function accept(name, button) {
+  const id = lastDiagnosis && lastDiagnosis._id;
+  const r = await post(`/diagnoses/${encodeURIComponent(id)}/accept`, { candidate: name, note: "accepted in the dashboard" });
+  const version = r.version || {};
+  const vid = pick(version, "vehicle_id") ?? storedId();
+  await refreshCatalog();
+  await select(`vehicle:${vid}`);
+  for (const b of document.querySelectorAll("#diag-candidates [data-accept]")) b.disabled = true;
+  button.textContent = "Accepted";
+  $("#diag-candidates").scrollLeft = 0;
+  if (r.comparison) renderComparison(r.comparison.result || {}, r.comparison);
+  await refreshHistory();
+  message(box, "ok", `Accepted ${name}: vehicle #${vid} version ${pick(version, "number", "version") ?? "?"}`
+    + (r.comparison ? `, error ${fmt(r.comparison.total_error, 4)} against the same logs.` : "."));
+}
+
+function historyItems(r) {
+  return listOf(r, "versions", "items", "history").map((h, i) => ({
+    version: pick(h, "version", "number") ?? i + 1,
+    error: pick(h, "total_error"),
+    perLog: h.per_log_errors || {},
+    text: [pick(h, "note"), (h.effects || []).length ? `effects: ${h.effects.map((e) => e.name).join(", ")}` : ""].filter(Boolean).join(" · "),
+    at: pick(h, "created_at"),
+  }));
+}
+
+async function refreshHistory() {
+  const node = $("#hist-plot");
+  const id = storedId();
+  if (!id || !can("get", "/vehicles/{id}/history")) { clear(node); return; }
+  const items = historyItems(await get(`/vehicles/${id}/history`));
+  const pts = items.filter((h) => h.error !== null && h.error !== undefined);
+  node.dataset.points = String(pts.length);
+  if (!pts.length) {
+    clear(node);
+    node.replaceChildren(el("p", { class: "hint", text: `Error history of vehicle #${id}: no version compared yet (Compare).` }));
+    return;
+  }
+  if (!node.classList.contains("has-plot")) node.replaceChildren();
+  const traces = [];
+  const logNames = [...new Set(pts.flatMap((h) => Object.keys(h.perLog)))];
+  for (const name of logNames) {
+    const ps = pts.filter((h) => h.perLog[name] !== undefined);
+    traces.push({ type: "scatter", mode: "lines", x: ps.map((h) => h.version), y: ps.map((h) => h.perLog[name]), name,
+                  legendgroup: "logs", showlegend: false, line: { color: "#9bb3c9", width: 0.8 },
+                  hovertemplate: `${name}<br>version %{x}: %{y:.4f}<extra></extra>` });
+  }
+  traces.push({
+    type: "scatter", mode: "lines+markers", x: pts.map((h) => h.version), y: pts.map((h) => h.error), name: "total error (mean NRMSE)",
+    line: { color: "#1f6fb4", width: 2.4 }, marker: { size: 9 },
+    customdata: pts.map((h) => [h.text || "–", h.at ? new Date(h.at).toLocaleString() : ""]),
+    hovertemplate: "version %{x}<br>error %{y:.4f}<br>%{customdata[0]}<br>%{customdata[1]}<extra></extra>",
+  });
+  const floor = lastComparison && pick(lastComparison, "noise_floor");
+  const shapes = floor ? [{ type: "line", xref: "paper", x0: 0, x1: 1, y0: floor, y1: floor, line: { color: "#888", dash: "dash", width: 1.2 } }] : [];
+  const annotations = floor ? [{ xref: "paper", x: 1, y: floor, yanchor: "bottom", xanchor: "right", showarrow: false,
+                                 text: `noise floor ${fmt(floor, 3)}`, font: { size: 10, color: "#666" } }] : [];
+  draw(node, traces, layout({
+    title: { text: `Error history – vehicle #${id} (thin: per log)`, font: { size: 12 } },
+    xaxis: axis("Version", { dtick: 1 }), yaxis: axis("Error (NRMSE) [1]", { rangemode: "tozero" }),
+    showlegend: false, margin: { l: 60, r: 10, t: 30, b: 44 }, shapes, annotations,
+  }), "error-history");
+}
+
+/** Another vehicle: the results on screen are not its own. */
+function clearResults() {
+  shownFor = null;
+  lastComparison = null;
+  lastDiagnosis = null;
+  $("#diag-verdict").hidden = true;
+  for (const id of ["#diag-candidates", "#val-summary", "#val-log-table", "#val-mode-table"]) $(id).replaceChildren();
+  clear($("#val-windows"));
+  $("#val-placeholder").hidden = false;
+  $("#val-csv").disabled = true;
+}
+
+function csv() {
+  const c = lastComparison;
+  const rows = [];
+  for (const l of c.logs || []) {
+    for (const ch of l.channels || []) rows.push(["channel", l.name, l.speed_kmh, ch.channel, "nrmse", ch.nrmse, ch.noise_floor_nrmse]);
+    for (const m of l.modes || []) {
+      rows.push(["mode", l.name, l.speed_kmh, m.label, "frequency_hz", m.measured_frequency_hz, m.model_frequency_hz]);
+      rows.push(["mode", l.name, l.speed_kmh, m.label, "real_part_per_s", m.measured_real_part_per_s, m.model_real_part_per_s]);
+    }
+    for (const w of l.windows || []) rows.push(["window", l.name, l.speed_kmh, w.channel, `rms_sigmas_${w.start_s}_${w.stop_s}`, w.rms_residual_sigmas, null]);
+  }
+  download("comparison.csv", toCsv(["kind", "log", "speed_kmh", "channel_or_mode", "quantity", "measured_or_value", "model_or_floor"], rows));
+}
+
+export default {
+  id: "validation",
+  init() {
+    $("#study-select").addEventListener("change", describeStudy);
+    $("#study-load").addEventListener("click", (e) => busy(e.target, loadStudy, fail));
+    $("#val-compare").addEventListener("click", (e) => busy(e.target, compare, fail));
+    $("#val-diagnose").addEventListener("click", (e) => busy(e.target, diagnose, fail));
+    $("#val-csv").addEventListener("click", csv);
+    const tickAll = (on) => { for (const i of $("#diag-effects").querySelectorAll("input")) i.checked = on; };
+    $("#diag-effects-all").addEventListener("click", () => tickAll(true));
+    $("#diag-effects-none").addEventListener("click", () => tickAll(false));
+    $("#diag-candidates").addEventListener("click", (e) => {
+      const b = e.target.closest("[data-accept]");
+      if (b) busy(b, () => accept(b.dataset.accept, b), fail);
+    });
+  },
+  async show() {
+    if (shownFor !== null && shownFor !== storedId()) clearResults();
+    try {
+      await detect();
+      await Promise.all([loadStudies(), loadEffects(), refreshVehicleLogs(), refreshHistory()]);
+    } catch (err) {
+      fail(err);
+    }
+  },
+};

@@ -1,0 +1,139 @@
+import io
+
+import pytest
+
+from conftest import API, assert_422_at
+
+LOGS = f"{API}/logs"
+
+
+def _upload(client, data, filename="run3.csv", **form):
+    form.setdefault("speed_kmh", "77")
+    return client.post(LOGS, files={"file": (filename, data, "text/csv")}, data={k: str(v) for k, v in form.items()})
+
+
+def test_upload_parses_and_summarises(client, synthetic_log_csv):
+    r = _upload(client, synthetic_log_csv, castor_trail_mm=29, name="CT29 77 km/h")
+    assert r.status_code == 201, r.text
+    body = r.json()
+    assert r.headers["location"] == f"{LOGS}/{body['id']}"
+    assert body["name"] == "CT29 77 km/h" and body["format"] == "csv" and body["original_filename"] == "run3.csv"
+    s = body["summary"]
+    assert s["n_samples"] == 3501 and s["sample_rate_hz"] == pytest.approx(1000.0)
+    assert {c["name"] for c in s["channels"]} == {"steer_angle", "tilt_lever_angle"}
+    assert all(c["unit"] == "rad" and c["source_unit"] == "deg" for c in s["channels"])
+    assert s["impulse"] is not None and 0.0 <= s["impulse"]["time_s"] < 0.1
+    assert s["free_decay_window_s"][0] >= s["impulse"]["time_s"]
+    assert body["size_bytes"] == len(synthetic_log_csv) and len(body["sha256"]) == 64
+
+
+def test_list_get_with_data_and_delete(client, synthetic_log_csv):
+    lid = _upload(client, synthetic_log_csv).json()["id"]
+    page = client.get(LOGS).json()
+    assert page["total"] == 1 and page["items"][0]["data"] is None
+    full = client.get(f"{LOGS}/{lid}", params={"include_data": "true"}).json()
+    assert len(full["data"]["time_s"]) == 3501 and set(full["data"]["channels"]) == {"steer_angle", "tilt_lever_angle"}
+    assert client.delete(f"{LOGS}/{lid}").status_code == 204
+    assert client.get(f"{LOGS}/{lid}").status_code == 404
+    assert client.delete(f"{LOGS}/{lid}").status_code == 404
+
+
+def test_mat_upload(client, synthetic_log_csv):
+    import scipy.io
+    from ttw_core.io import read_log
+
+    log = read_log(synthetic_log_csv, format="csv")
+    buf = io.BytesIO()
+    scipy.io.savemat(buf, {"time_s": log.time_s, "steer_angle_rad": log.channels["steer_angle"], "speed_kmh": 77.0})
+    r = client.post(LOGS, files={"file": ("run.mat", buf.getvalue(), "application/octet-stream")})
+    assert r.status_code == 201, r.text
+    assert r.json()["format"] == "mat" and r.json()["speed_kmh"] == pytest.approx(77.0)
+
+
+@pytest.mark.parametrize("data, form, loc", [
+    (b"time_s,foo_deg\n0,1\n", {}, ("body", "file")),
+    (b"\xff\xfe\x00garbage", {}, ("body", "file")),
+    (b"", {}, ("body", "file")),
+    (b"time_s,steer_angle_deg\n" + b"".join(f"{i / 1000},{i}\n".encode() for i in range(50)), {}, ("body", "file")),
+])
+def test_bad_files_are_422_naming_the_problem(client, data, form, loc):
+    assert_422_at(_upload(client, data, **form), *loc)
+    assert client.get(LOGS).json()["total"] == 0
+
+
+def test_missing_or_bad_speed_is_422(client, synthetic_log_csv):
+    no_speed = synthetic_log_csv.replace(b"# speed_kmh: 77.0\n", b"")
+    r = client.post(LOGS, files={"file": ("a.csv", no_speed, "text/csv")})
+    assert_422_at(r, "body", "speed_kmh")
+    assert_422_at(_upload(client, synthetic_log_csv, speed_kmh="nan"), "body", "speed_kmh")
+    assert_422_at(_upload(client, synthetic_log_csv, speed_kmh="-3"), "body", "speed_kmh")
+
+
+def test_missing_file_is_422(client):
+    assert_422_at(client.post(LOGS, data={"speed_kmh": "77"}), "body", "file")
+
+
+def test_upload_above_the_limit_is_413(make_client, synthetic_log_csv):
+    client = make_client(max_upload_mb=0.1)
+    assert len(synthetic_log_csv) > 0.1 * 2**20
+    r = _upload(client, synthetic_log_csv)
+    assert r.status_code == 413, r.text
+    assert client.get(LOGS).json()["total"] == 0
+
+
+def test_client_file_name_is_a_label_never_a_path(client, synthetic_log_csv, tmp_path):
+    r = _upload(client, synthetic_log_csv, filename="../../../../tmp/evil.csv")
+    assert r.status_code == 201, r.text
+    assert r.json()["original_filename"] == "evil.csv"
+    data_dir = client.app.state.settings.resolved_data_dir
+    assert sorted(p.name for p in data_dir.iterdir() if not p.name.startswith("ttw.sqlite3")) == []
+
+
+def test_log_attached_to_vehicle_blocks_delete_unless_cascade(client, synthetic_log_csv):
+    vid = client.post(f"{API}/vehicles", json={"name": "v", "preset": "ttw_ct29"}).json()["id"]
+    assert _upload(client, synthetic_log_csv, vehicle_id=999).status_code == 404
+    lid = _upload(client, synthetic_log_csv, vehicle_id=vid).json()["id"]
+    assert client.get(f"{API}/vehicles/{vid}").json()["log_count"] == 1
+    assert client.get(LOGS, params={"vehicle_id": vid}).json()["total"] == 1
+    r = client.delete(f"{API}/vehicles/{vid}")
+    assert r.status_code == 409 and "cascade" in r.json()["detail"]
+    assert client.get(f"{LOGS}/{lid}").status_code == 200
+    assert client.delete(f"{API}/vehicles/{vid}", params={"cascade": "true"}).status_code == 204
+    assert client.get(f"{LOGS}/{lid}").status_code == 404
+
+
+def test_fit_is_cached_and_shared_by_identical_logs(client, synthetic_log_csv, count_core_calls):
+    lid = _upload(client, synthetic_log_csv).json()["id"]
+    r = client.post(f"{LOGS}/{lid}/fit", json={"n_modes": 2})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["cached"] is False and len(body["modes"]) == 2 and body["window_method"] == "auto"
+    freqs = sorted(m["frequency_hz"] for m in body["modes"])
+    assert 1.0 < freqs[0] < 2.0  # the CT29 weave at 77 km/h, about 1.5 Hz (model used to make the log)
+    twin = _upload(client, synthetic_log_csv, name="same bytes").json()["id"]
+    again = client.post(f"{LOGS}/{twin}/fit", json={"n_modes": 2})
+    assert again.json()["cached"] is True
+    assert count_core_calls["fit_log"] == 1
+    series = client.post(f"{LOGS}/{lid}/fit", json={"n_modes": 2, "include_series": True}).json()
+    assert len(series["time_s"]) == series["n_samples"]
+
+
+def test_fit_without_body_and_invalid_options(client, synthetic_log_csv):
+    lid = _upload(client, synthetic_log_csv).json()["id"]
+    assert client.post(f"{LOGS}/{lid}/fit").status_code == 200
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"n_modes": 0}), "body", "n_modes")
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"channels": ["steer_torque"]}), "body", "channels")
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"window": {"start_s": 2, "stop_s": 1}}), "body", "window")
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"window": {"start_s": 50, "stop_s": 60}}), "body", "window")
+    assert client.post(f"{LOGS}/999/fit", json={}).status_code == 404
+
+
+def test_fit_of_a_long_log_becomes_a_job(make_client, synthetic_log_csv):
+    from conftest import wait_for_job
+
+    client = make_client(sync_fit_samples=1000)
+    lid = _upload(client, synthetic_log_csv).json()["id"]
+    r = client.post(f"{LOGS}/{lid}/fit", json={"n_modes": 2})
+    assert r.status_code == 202, r.text
+    job = wait_for_job(client, r.json()["status_url"])
+    assert job["state"] == "succeeded" and len(job["result"]["modes"]) == 2

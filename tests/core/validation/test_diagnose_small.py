@@ -1,0 +1,56 @@
+"""Small, fast diagnosis cases (recalibration candidates only); the studies with
+hidden effects are in test_studies.py."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ttw_core.validation import compare, diagnose
+from ttw_core.validation import studies as S
+
+
+@pytest.fixture(scope="module")
+def control():
+    spec = S.STUDIES["control"]
+    return S.vehicle_model(spec), S.generate(spec)
+
+
+@pytest.fixture(scope="module")
+def mismatch():
+    spec = S.STUDIES["steer_damping_mismatch"]
+    return S.vehicle_model(spec), S.generate(spec)
+
+
+def test_control_is_adequate(control):
+    model, logs = control
+    d = diagnose(model, logs, effects=[])
+    assert d.verdict == "adequate", d.explanation
+    assert all(c.delta_bic > -10 for c in d.candidates)
+    json.dumps(d.to_dict())
+
+
+def test_parameter_mismatch_asks_for_recalibration(mismatch):
+    model, logs = mismatch
+    d = diagnose(model, logs, effects=[])
+    assert d.verdict == "recalibrate", d.explanation
+    best = d.candidates[0]
+    assert best.kind == "parameter" and best.name == "steer_damping_Nms_per_rad"
+    v, se = best.values["steer_damping_Nms_per_rad"], best.standard_errors["steer_damping_Nms_per_rad"]
+    assert v == pytest.approx(11.0, abs=max(4 * se, 0.2))
+    assert best.error_after < d.baseline.total_error
+    assert best.error_after < 1.3 * d.baseline.noise_floor
+
+
+def test_comparison_reports_where_the_model_fails(mismatch):
+    model, logs = mismatch
+    c = compare(model, logs)
+    assert c.total_error > 1.3 * c.noise_floor
+    assert c.failures, "a failing model must say where"
+    assert any("steer_angle" in f for f in c.failures)
+    d = c.to_dict()
+    assert {"total_error", "noise_floor", "logs", "failures"} <= set(d)
+    json.dumps(d)
+    after = compare(model, logs, calibrate=["steer_damping_Nms_per_rad"])
+    assert after.total_error < c.total_error

@@ -1,0 +1,162 @@
+"""Named, bounded parameters a least-squares fit can vary.
+
+Two kinds of names:
+
+* a field of the model's parameter set, e.g. ``steer_damping_Nms_per_rad``,
+  ``castor_trail_m``, ``front_relaxation_length_m`` (``relaxation_length_m`` sets
+  front and rear together);
+* an effect parameter, prefixed by the effect's name, e.g.
+  ``frame_torsional_compliance.stiffness_Nm_per_rad``.
+
+Positive parameters spanning orders of magnitude (stiffnesses, dampings) are
+fitted in log space so that the optimiser moves them by factors.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+from ..models.base import Model
+
+#: Parameter-set aliases: one name sets several fields.
+ALIASES: dict[str, tuple[str, ...]] = {
+    "relaxation_length_m": ("front_relaxation_length_m", "rear_relaxation_length_m"),
+}
+
+#: Default search range for a parameter-set field: [value / SPAN, value * SPAN] (within its own bounds).
+DEFAULT_SPAN = 10.0
+#: Search range of a positive effect parameter around its starting value (log space).
+EFFECT_SPAN = 100.0
+
+
+@dataclass(frozen=True)
+class FreeParameter:
+    """A parameter varied by a fit.
+
+    Attributes
+    ----------
+    name : parameter-set field, alias, or ``effect.parameter``.
+    kind : ``'parameter'`` (recalibration of an existing parameter) or ``'effect'``.
+    initial : starting value (SI).
+    lower, upper : bounds (SI).
+    log_scale : fitted as ``log(value)``.
+    unit : SI unit string.
+    """
+
+    name: str
+    kind: str
+    initial: float
+    lower: float
+    upper: float
+    log_scale: bool
+    unit: str
+
+    def to_internal(self, value: float) -> float:
+        return math.log(value) if self.log_scale else float(value)
+
+    def from_internal(self, x: float) -> float:
+        return math.exp(x) if self.log_scale else float(x)
+
+    @property
+    def internal_bounds(self) -> tuple[float, float]:
+        return self.to_internal(self.lower), self.to_internal(self.upper)
+
+
+def _field_bounds(params, field: str) -> tuple[float, float, str]:
+    info = type(params).model_fields.get(field)
+    if info is None:
+        known = sorted(n for n, f in type(params).model_fields.items() if f.annotation in (float, int))
+        raise KeyError(f"unknown parameter {field!r}; parameters of this set: {known + sorted(ALIASES)}")
+    lo, hi = -math.inf, math.inf
+    for m in info.metadata:
+        for attr, strict in (("gt", True), ("ge", False)):
+            if getattr(m, attr, None) is not None:
+                lo = float(getattr(m, attr)) + (1e-12 if strict else 0.0)
+        for attr, strict in (("lt", True), ("le", False)):
+            if getattr(m, attr, None) is not None:
+                hi = float(getattr(m, attr)) - (1e-12 if strict else 0.0)
+    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+    return lo, hi, str(extra.get("unit", ""))
+
+
+def resolve(model: Model, name: str, *, lower: float | None = None, upper: float | None = None,
+            initial: float | None = None) -> FreeParameter:
+    """Describe a fittable parameter of ``model`` (KeyError naming it if unknown)."""
+    if "." in name:
+        effect_name, pname = name.split(".", 1)
+        eff = next((e for e in model.effects if e.name == effect_name), None)
+        if eff is None:
+            raise KeyError(f"parameter {name!r}: effect {effect_name!r} is not enabled on this vehicle "
+                           f"(enabled: {[e.name for e in model.effects]})")
+        try:
+            spec = type(eff).parameter(pname)
+        except KeyError as exc:
+            raise KeyError(f"parameter {name!r}: {exc.args[0]}") from None
+        current = eff.resolved(model.params).values[pname]
+        if current is None and initial is None:
+            raise KeyError(f"parameter {name!r} is off (None) and has no value to start a fit from")
+        value = float(current) if initial is None else float(initial)
+        lo_b, hi_b = float(spec.lower), float(spec.upper)
+        if value > 0 and lo_b >= 0:
+            # a positive strength (stiffness, damping, torque, length): search two decades either
+            # side of the starting value, in log space, within the declared bounds
+            lo = max(lo_b, value / EFFECT_SPAN, 1e-12)
+            hi = min(hi_b, value * EFFECT_SPAN)
+        else:
+            span = max(abs(value), 1.0)
+            lo = max(lo_b, value - span)
+            hi = min(hi_b, value + span)
+        if not spec.lower_inclusive and lo <= lo_b:
+            lo = lo_b + max(abs(lo_b) * 1e-9, 1e-12)
+        lo = lo if lower is None else float(lower)
+        hi = hi if upper is None else float(upper)
+        log_scale = lo > 0 and hi / lo > 20
+        return FreeParameter(name, "effect", _clip(value, lo, hi), lo, hi, log_scale, spec.unit)
+    fields = ALIASES.get(name, (name,))
+    params = model.params
+    lo_f, hi_f, unit = _field_bounds(params, fields[0])
+    value = float(getattr(params, fields[0])) if initial is None else float(initial)
+    if value > 0:
+        lo = max(lo_f, value / DEFAULT_SPAN, 1e-9)
+        hi = min(hi_f, value * DEFAULT_SPAN)
+    else:
+        width = max(abs(value), 1.0)
+        lo, hi = max(lo_f, value - width), min(hi_f, value + width)
+    lo = lo if lower is None else float(lower)
+    hi = hi if upper is None else float(upper)
+    log_scale = lo > 0 and hi / lo > 20
+    return FreeParameter(name, "parameter", _clip(value, lo, hi), lo, hi, log_scale, unit)
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    return min(max(v, lo), hi)
+
+
+def apply_values(model: Model, values: Mapping[str, float]) -> Model:
+    """A new model with parameter-set fields and effect parameters replaced."""
+    field_values: dict[str, Any] = {}
+    effect_values: dict[str, dict[str, float]] = {}
+    for name, value in values.items():
+        if "." in name:
+            e, p = name.split(".", 1)
+            effect_values.setdefault(e, {})[p] = float(value)
+        else:
+            for f in ALIASES.get(name, (name,)):
+                field_values[f] = float(value)
+    params = model.params.with_overrides(field_values) if field_values else model.params
+    effects = tuple(e.with_values(**effect_values[e.name]) if e.name in effect_values else e
+                    for e in model.effects)
+    return type(model)(params, effects)
+
+
+def current_values(model: Model, names: Sequence[str]) -> dict[str, float]:
+    out = {}
+    for n in names:
+        if "." in n:
+            e, p = n.split(".", 1)
+            out[n] = float(next(x for x in model.effects if x.name == e).resolved(model.params).values[p])
+        else:
+            out[n] = float(getattr(model.params, ALIASES.get(n, (n,))[0]))
+    return out
