@@ -5,7 +5,9 @@ torque pulse (and optionally named calibration parameters, jointly over all
 logs) is estimated by least squares (:mod:`.jointfit`). Reported:
 
 * time-history error per channel: ``NRMSE = RMS(residual) / RMS(measured)`` over
-  the free decay (after the fitted pulse ends), both about their mean;
+  the free decay (from the first extremum after the hit,
+  :func:`ttw_core.io.free_decay_window`: the same samples for every model), both
+  about their mean;
 * per mode: the Eq. 9 fit of the log (frequency, decay rate, standard errors,
   :func:`ttw_core.fitting.fit_log`) against the model's eigenvalue at the log's
   speed, their difference and its z-score (significant when |z| > 3);
@@ -25,7 +27,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..io.logs import TrackLog
+from ..io.logs import TrackLog, free_decay_window
 from ..models.base import Model
 from ..stability import eigen_sweep
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, PulseEstimate, fit_logs
@@ -172,7 +174,12 @@ def comparison_from_fit(fit: JointFitResult, logs: Sequence[TrackLog], channels:
         t = log.time_s[i0:i1]
         names = [c for c in channels if c in log.channels]
         pulse = fit.pulses[i]
-        t_free = pulse.start_s + pulse.duration_s + 0.02
+        # The free decay is located on the data (the first extremum after the hit), not on a
+        # model's fitted pulse, so that every version is scored over the same samples.
+        try:
+            t_free = float(free_decay_window(log)[0])
+        except ValueError:
+            t_free = pulse.start_s + pulse.duration_s + 0.02
         free = t >= t_free
         chans, windows, peaks, lb = [], [], {}, {}
         measured, simulated = {}, {}
