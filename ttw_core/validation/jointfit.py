@@ -363,8 +363,10 @@ def _assemble(prob: _Problem, sol) -> JointFitResult:
     dof = max(n - x.size - n_lin, 1)
     s2 = float(r_all @ r_all) / dof
     resid_series = []
+    log_fits = []
     for i, d in enumerate(prob.logs):
         coef, fitted, resid, X = prob.log_fit(model, d, *prob.pulse_of(x, i))
+        log_fits.append((coef, X))
         resid_blocks.append(resid)
         resid_series.extend(list(resid))
         sims.append(fitted)
@@ -396,7 +398,7 @@ def _assemble(prob: _Problem, sol) -> JointFitResult:
     m = prob.per_log
     for i, d in enumerate(prob.logs):
         start, dur, peak = prob.pulse_of(x, i)
-        coef, fitted, resid, X = prob.log_fit(model, d, start, dur, peak)
+        coef, X = log_fits[i]
         if peak is None:
             XtX_inv = np.linalg.pinv(X.T @ X)
             peak_se = float(math.sqrt(max(XtX_inv[0, 0] * s2 * inflation, 0.0)))

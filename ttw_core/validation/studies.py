@@ -150,13 +150,15 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
     pieces = []
     for a, b in segs:
         sel = (t_fine >= a) & (t_fine <= b) if not pieces else (t_fine > a) & (t_fine <= b)
-        sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method="DOP853", t_eval=t_fine[sel], rtol=1e-10,
-                                        atol=1e-13, dense_output=False)
+        # t_eval does not change the steps taken; b is appended to carry the state to the next segment
+        t_seg = t_fine[sel]
+        extra = not (t_seg.size and t_seg[-1] == b)
+        sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method="DOP853",
+                                        t_eval=np.append(t_seg, b) if extra else t_seg, rtol=1e-10, atol=1e-13)
         if not sol.success:
             raise RuntimeError(f"truth integration failed: {sol.message}")
-        pieces.append(sol.y)
-        end = scipy.integrate.solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-10, atol=1e-13)
-        x = end.y[:, -1]
+        pieces.append(sol.y[:, :-1] if extra else sol.y)
+        x = sol.y[:, -1]
     X = np.concatenate(pieces, axis=1)
     if linear:
         Y = Cy @ X
