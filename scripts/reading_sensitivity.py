@@ -38,13 +38,16 @@ def variant(name, fn):
 
 def main() -> None:
     p = get_preset("ttw_ct29").params
+    mh2 = p.total_mass_kg * p.h_m ** 2
     base = Sharp71Equivalent(p)
-    rows = [("ours", base)]
-    rows.append(("Jxz read as a product (+integral xz dm): yaw-roll entry -Jxz",
-                 variant("a", lambda p, M, C, K, v: (M.__setitem__((slice(None), 1, 2), -M[:, 1, 2]),
-                                                    M.__setitem__((slice(None), 2, 1), -M[:, 2, 1])))))
-    rows.append(("printed M33 = Jx (no m h^2)",
-                 variant("b", lambda p, M, C, K, v: M.__setitem__((slice(None), 2, 2), M[:, 2, 2] - p.total_mass_kg * p.h_m ** 2))))
+    rows = [("ours: Jx about the ground line, Jxz the product integral(x z dm)", base)]
+    # Readings of the data, changed through the parameters (the model is unchanged):
+    rows.append(("Jx read as central (M33 = Jx + m h^2)", Sharp71Equivalent(p.with_overrides(Jx_kgm2=p.Jx_kgm2 + mh2))))
+    rows.append(("Jxz read as the z-up tensor entry (yaw-roll entry -19.62)",
+                 Sharp71Equivalent(p.with_overrides(Jxz_kgm2=-p.Jxz_kgm2))))
+    rows.append(("both (the previous baseline)",
+                 Sharp71Equivalent(p.with_overrides(Jx_kgm2=p.Jx_kgm2 + mh2, Jxz_kgm2=-p.Jxz_kgm2))))
+    # Readings of the printed equations, changed in the matrices:
     rows.append(("printed M44 = J1x",
                  variant("c", lambda p, M, C, K, v: M.__setitem__((slice(None), 3, 3), M[:, 3, 3] - p.front_Jz_kgm2 - p.front_mass_kg * p.e_m ** 2 + p.front_Jx_kgm2))))
     rows.append(("printed K33: migration counted twice",

@@ -84,6 +84,9 @@ DOF_SYMBOLS = {
 }
 #: Values of the dof symbols when the dof is not active (no rider mass: the rear body is then
 #: total minus front, exactly the hand derivation's bodies).
+#: The whole vehicle's ``Jx, Jy, Jz, Jxz`` are its CENTRAL inertia-tensor entries (about G, z up);
+#: ``ttw_core.models.sharp71.generator_values`` converts the parameter set's readings (Jx, Jy about
+#: the ground below G, Jxz the product integral(x z dm)) once, through ``central_inertia_kgm2``.
 NEUTRAL_VALUES = {"k_twist": 1.0, "c_twist": 0.0, "h_twist": 0.25, "k_flex": 1.0, "c_flex": 0.0,
                   "m_r": 0.0, "Jr_x": 0.0, "Jr_z": 0.0, "Jr_xz": 0.0, "h_hinge": 0.55, "h_r": 0.9, "x_r": 0.0,
                   "k_r": 1.0, "c_r": 0.0}
@@ -226,7 +229,11 @@ def derive():
 
 
 def hand_base(S):
-    """The hand derivation of sharp71.build_parts, transcribed symbolically (base block)."""
+    """The hand derivation of sharp71.build_parts, transcribed symbolically (base block).
+
+    In the generator's central symbols: build_parts's M33 (Jx about the ground line) is
+    ``Jx + m h^2`` and its yaw-roll entry (the tensor entry -Jxz_kgm2) is ``Jxz``.
+    """
     m, m1, Jx, Jz, Jxz = (S[k] for k in ("m", "m1", "Jx", "Jz", "Jxz"))
     J1z, J1xz, a, b, c1, e, e1, eta, h, h1, g = (S[k] for k in ("J1z", "J1xz", "a", "b", "c1", "e", "e1", "eta",
                                                                   "h", "h1", "g"))

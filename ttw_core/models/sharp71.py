@@ -107,7 +107,11 @@ def build_parts(p: EquivalentMotorcycleParameters) -> Sharp71Parts:
     entry it corresponds to (rows/columns ordered y, psi, phi, delta).
     """
     m, m1 = p.total_mass_kg, p.front_mass_kg
-    Jx, Jz, Jxz = p.Jx_kgm2, p.Jz_kgm2, p.Jxz_kgm2
+    # Whole-vehicle inertia about O (ground point below G), z up, tensor entries:
+    # roll about the ground line Jx (Table 4 as printed), yaw Jz, yaw-roll entry
+    # -integral(x z dm) = -Jxz_kgm2 (= +19.62 for Table 4).
+    I_O = p.inertia_about_ground_kgm2
+    Jx_ground, Jz, Ixz = I_O[0, 0], I_O[2, 2], I_O[0, 2]
     J1z, J1xz = p.front_Jz_kgm2, p.front_Jxz_kgm2
     a, b, c1, e, h, h1 = p.a_m, p.b_m, p.c1_m, p.e_m, p.h_m, p.h1_m
     e1 = p.e1_m  # trail normal to the steering axis ('CT, x1 direction')
@@ -122,18 +126,18 @@ def build_parts(p: EquivalentMotorcycleParameters) -> Sharp71Parts:
     # vehicle axes: steering axis s = (-sin eta, 0, cos eta), x1 = (cos eta, 0, sin eta):
     #   H = J1xz dd x1 + J1z dd s  ->  yaw: J1z cos eta + J1xz sin eta,
     #                                  roll: -J1z sin eta + J1xz cos eta.
-    # (These two printed entries fix the convention: J1xz, and so Jxz, are tensor entries.)
+    # (J1xz enters as a tensor entry of body 1; Table 4 gives 0, so its sign convention moves no number.)
     yaw_steer = m1 * e * c1 + J1z * ce + J1xz * se
     roll_steer = -m1 * e * h1 - J1z * se + J1xz * ce
     M = np.array([
         # y: m(v' + V r) - m h phi'' + m1 e delta'' (G is the total centre of mass, so no psi'' term)
         [m, 0.0, -m * h, m1 * e],
-        # psi: about the vertical through G.
-        [0.0, Jz, Jxz, yaw_steer],
-        # phi: about the ground line. Jx is central (Jx + Jz >= Jy only holds for the
-        # central value: 128.98 + 104.86 >= 222.65), so the parallel-axis term m h^2 is
-        # added here; the printed M33 = Jx omits it.
-        [-m * h, Jxz, Jx + m * h * h, roll_steer],
+        # psi: about the vertical through G; yaw-roll coupling by the tensor entry.
+        [0.0, Jz, Ixz, yaw_steer],
+        # phi: about the ground line: the printed M33 = Jx, with Table 4's Jx read about
+        # that line (its central value Jx - m h^2 = 25.3 kg m^2 is a 0.29 m radius of
+        # gyration; read as central, 0.655 m would exceed G's height). M13 = -m h.
+        [-m * h, Ixz, Jx_ground, roll_steer],
         # delta: front body about the steering axis: J1z (central, z1 parallel to the
         # axis) + m1 e^2. The printed M44 = J1x is the roll inertia of body 1, which
         # enters no consistent equation (Jx already holds the whole vehicle).
@@ -356,7 +360,7 @@ def _check_rear_body(p: EquivalentMotorcycleParameters, vals: dict[str, float]) 
     ey = np.array([0.0, 1.0, 0.0])
     I1 = (p.front_Jx_kgm2 * np.outer(x1, x1) + p.front_Jy_kgm2 * np.outer(ey, ey) + p.front_Jz_kgm2 * np.outer(s, s)
           + p.front_Jxz_kgm2 * (np.outer(x1, s) + np.outer(s, x1)))
-    It = np.array([[p.Jx_kgm2, 0, p.Jxz_kgm2], [0, p.Jy_kgm2, 0], [p.Jxz_kgm2, 0, p.Jz_kgm2]])
+    It = p.central_inertia_kgm2
     Ir = np.array([[vals["Jr_x"], 0, vals["Jr_xz"]], [0, vals["Jr_x"], 0], [vals["Jr_xz"], 0, vals["Jr_z"]]])
 
     def pa(mass, r):
@@ -380,9 +384,10 @@ def generator_values(p: EquivalentMotorcycleParameters, structural: list[Structu
     """
     from . import _sharp71_generated as gen
     vals = dict(gen.NEUTRAL_VALUES)
+    Ic = p.central_inertia_kgm2          # the generator's Jx, Jy, Jz, Jxz: central tensor entries
     vals.update({
-        "m": p.total_mass_kg, "m1": p.front_mass_kg, "Jx": p.Jx_kgm2, "Jy": p.Jy_kgm2, "Jz": p.Jz_kgm2,
-        "Jxz": p.Jxz_kgm2, "J1x": p.front_Jx_kgm2, "J1y": p.front_Jy_kgm2, "J1z": p.front_Jz_kgm2,
+        "m": p.total_mass_kg, "m1": p.front_mass_kg, "Jx": Ic[0, 0], "Jy": Ic[1, 1], "Jz": Ic[2, 2],
+        "Jxz": Ic[0, 2], "J1x": p.front_Jx_kgm2, "J1y": p.front_Jy_kgm2, "J1z": p.front_Jz_kgm2,
         "J1xz": p.front_Jxz_kgm2, "a": p.a_m, "b": p.b_m, "c1": p.c1_m, "e": p.e_m, "e1": p.e1_m,
         "eta": p.caster_angle_rad, "h": p.h_m, "h1": p.h1_m, "g": p.gravity_mps2, "Fz1": p.Fz1_N,
         "Fz2": p.Fz2_N, "rt": p.crown_radius_m, "Jp1": p.Jp1_kgm2, "Jp2": p.Jp2_kgm2, "R01": p.R01_m,

@@ -7,10 +7,12 @@ definition of each parameter's name, unit and bounds.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 def param(default: Any, *, unit: str, description: str, symbol: str | None = None,
@@ -37,11 +39,34 @@ def param(default: Any, *, unit: str, description: str, symbol: str | None = Non
     return Field(default, description=text, json_schema_extra=extra, **constraints)
 
 
+@dataclass(frozen=True)
+class PlausibilityWarning:
+    """A parameter set that is physically possible but unusual (returned, never raised).
+
+    ``fields`` are the parameter names involved (dotted for nested sets), ``message``
+    says what is unusual, with the numbers.
+    """
+
+    fields: tuple[str, ...]
+    message: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"fields": list(self.fields), "message": self.message}
+
+
 class ParameterSet(BaseModel):
     """Base class: immutable, unknown keys rejected, NaN/inf rejected."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False,
                               validate_default=True)
+
+    def plausibility(self) -> tuple[PlausibilityWarning, ...]:
+        """Warnings for a possible but unusual set (radii of gyration, proportions).
+
+        Impossible sets are rejected when the set is built (``ValueError`` naming the
+        fields); this reports what is merely implausible. The base class has none.
+        """
+        return ()
 
     def with_overrides(self, overrides: dict[str, Any] | None = None, /, **kwargs: Any):
         """Return a new, re-validated set with some fields replaced.
@@ -64,6 +89,44 @@ class ParameterSet(BaseModel):
             if isinstance(extra, dict) and "unit" in extra:
                 out[name] = str(extra["unit"])
         return out
+
+
+class VehicleParameters(ParameterSet):
+    """A whole vehicle's parameter set (what a model is built from).
+
+    ``uncertainty`` declares which parameters are uncertain: a map from a float
+    field's name (dotted for a nested set, e.g. ``"tyre_shape.side_force_shape"``)
+    to its standard deviation, in the field's own unit. Recalibration candidates
+    of the validation loop use it as a Gaussian prior (:mod:`ttw_core.validation`).
+    It does not change any model.
+    """
+
+    uncertainty: dict[str, float] = Field(
+        default_factory=dict,
+        description="Standard deviation of each uncertain parameter, in the parameter's own unit "
+                    "(keys: field names, dotted for nested sets)")
+
+    @classmethod
+    def physical_fields(cls) -> dict[str, Any]:
+        """``model_fields`` without ``uncertainty`` (the fields a model reads)."""
+        return {k: v for k, v in cls.model_fields.items() if k != "uncertainty"}
+
+    @model_validator(mode="after")
+    def _check_uncertainty(self):
+        for key, sd in self.uncertainty.items():
+            if not (math.isfinite(sd) and sd > 0):
+                raise ValueError(f"uncertainty[{key!r}]: the standard deviation must be a finite number > 0, got {sd!r}")
+            owner: Any = self
+            parts = key.split(".")
+            for part in parts[:-1]:
+                owner = getattr(owner, part, None)
+                if not isinstance(owner, ParameterSet):
+                    raise ValueError(f"uncertainty[{key!r}]: {part!r} is not a nested parameter set")
+            leaf = parts[-1]
+            value = getattr(owner, leaf, None) if leaf in type(owner).model_fields else None
+            if leaf == "uncertainty" or isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"uncertainty[{key!r}]: no numeric parameter of that name")
+        return self
 
 
 def _deep_merge(base: dict, changes: dict) -> None:

@@ -25,7 +25,7 @@ from typing import Any
 
 from pydantic import model_validator
 
-from .base import ParameterSet, check_inertia_tensor, param
+from .base import VehicleParameters, check_inertia_tensor, param
 
 T1 = "Meijaard 2007 Table 1"
 
@@ -33,7 +33,7 @@ T1 = "Meijaard 2007 Table 1"
 _REL_TOL = 1e-9
 
 
-class Meijaard2007Parameters(ParameterSet):
+class Meijaard2007Parameters(VehicleParameters):
     """The 26 design parameters of the benchmark bicycle (Table 1; g included).
 
     Defaults are the benchmark values of Table 1. Every field carries its unit,

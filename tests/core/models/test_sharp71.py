@@ -65,11 +65,13 @@ def _meijaard_as_equivalent(C_per_load: float) -> EquivalentMotorcycleParameters
     uA = (xA - w - c) * math.cos(lam) - zA * math.sin(lam)
     s_down = np.array([math.sin(lam), 0.0, math.cos(lam)])      # steering axis, pointing down
     x1 = np.array([math.cos(lam), 0.0, -math.sin(lam)])
-    # ISO axes (z up): tensor xz entries change sign.
+    # ISO axes (z up): tensor xz entries change sign (front body: J1xz is a tensor entry).
     return EquivalentMotorcycleParameters(
         total_mass_kg=mT, front_mass_kg=mA, front_Jx_kgm2=1.0, front_Jy_kgm2=1.0,
         front_Jz_kgm2=float(s_down @ IA @ s_down), front_Jxz_kgm2=float(-(x1 @ IA @ s_down)),
-        Jx_kgm2=TT[0, 0], Jy_kgm2=TT[1, 1], Jz_kgm2=TT[2, 2], Jxz_kgm2=float(-TT[0, 2]),
+        # Jx, Jy about the ground point below G (parallel axes from the central TT);
+        # Jxz is the product integral(x z dm) in z-up axes = the z-down tensor entry TT[0, 2].
+        Jx_kgm2=TT[0, 0] + mT * zT ** 2, Jy_kgm2=TT[1, 1] + mT * zT ** 2, Jz_kgm2=TT[2, 2], Jxz_kgm2=float(TT[0, 2]),
         a_m=w - xT, b_m=xT, c1_m=xA - xT, c2_m=mA * (xA - xT) / (mT - mA), e_m=uA,
         castor_trail_m=c, caster_angle_rad=lam, h_m=-zT, h1_m=-zA, steer_damping_Nms_per_rad=0.0,
         R01_m=t["rF"], R02_m=t["rR"], Jp1_kgm2=t["IFyy"], Jp2_kgm2=t["IRyy"],
@@ -217,27 +219,88 @@ def test_singular_speed_is_where_the_mass_matrix_loses_rank():
 
 # -- independent time-domain check of the eigenvalues --------------------------------
 
+def _esprit_poles(y: np.ndarray, dt: float, order: int) -> np.ndarray:
+    """Continuous-time poles of a multichannel free response by ESPRIT (plain numpy).
+
+    Written here, on purpose, without the project's fitting code: a block Hankel
+    matrix of the samples, its ``order`` leading left singular vectors, and the
+    shift invariance between their first and last rows.
+    """
+    n_ch, n = y.shape
+    L = n // 2
+    H = np.vstack([np.lib.stride_tricks.sliding_window_view(y[c], n - L + 1)[:L] for c in range(n_ch)])
+    # rows: channel-major blocks of L delays; re-order to delay-major for the shift structure
+    H = H.reshape(n_ch, L, -1).transpose(1, 0, 2).reshape(n_ch * L, -1)
+    U = np.linalg.svd(H, full_matrices=False)[0][:, :order]
+    U1, U2 = U[:-n_ch], U[n_ch:]
+    z = np.linalg.eigvals(np.linalg.lstsq(U1, U2, rcond=None)[0])
+    return np.log(z.astype(complex)) / dt
+
+
 @pytest.mark.parametrize("trail_mm,speed_kmh", [(15, 40.0), (29, 65.0), (46, 100.0)])
-def test_eigenvalues_match_a_time_domain_free_decay(trail_mm, speed_kmh):
-    """Start on the real part of an eigenvector, integrate the free motion with an
-    explicit Runge-Kutta method, and read decay rate and frequency off the trajectory
-    (projection on the mode's real/imaginary vectors, log-amplitude and phase slopes)."""
-    model = model_for(trail_mm)
-    A = model.state_matrices([speed_kmh / 3.6])[0][0]
+def test_eigenvalues_match_the_nonlinear_equations_at_small_amplitude(trail_mm, speed_kmh):
+    """Each oscillatory eigenvalue against a free decay of the *nonlinear* equations.
+
+    The trajectory comes from ``nonlinear_system`` (Magic-Formula tyres, exact lag
+    states, its own first-order assembly), integrated by DOP853 at an amplitude of
+    1e-5 rad, never from the state matrix; the poles are read off the samples by an
+    ESPRIT written in this file. The exact linearisation of that system is the model
+    with the ``tyre_relaxation_lag`` effect, whose eigenvalues are compared.
+    """
+    from ttw_core.effects import get_effect
+    preset = get_preset(f"ttw_ct{trail_mm}")
+    model = build_model(preset.model, preset.params, effects=[get_effect("tyre_relaxation_lag")()])
+    V = speed_kmh / 3.6
+    A = model.state_matrices([V])[0][0]
     lam, vecs = np.linalg.eig(A)
+    nls = model.nonlinear_system(V)
+    assert nls.state_names == model.state_names
+    u0 = np.zeros(1)
+    checked = 0
     for k in np.flatnonzero(lam.imag > 0.5):
-        vec = vecs[:, k]
-        basis = np.column_stack([vec.real, vec.imag])
-        t_end = min(3.0 / abs(lam[k].real), 6 * 2 * np.pi / lam[k].imag)
-        t = np.linspace(0.0, t_end, 400)
-        sol = scipy.integrate.solve_ivp(lambda _t, x: A @ x, (0, t_end), vec.real, t_eval=t,
-                                        method="DOP853", rtol=1e-11, atol=1e-13)
-        coef = np.linalg.lstsq(basis, sol.y, rcond=None)[0]     # x = Re(c v) -> (Re c, -Im c)
-        c = coef[0] - 1j * coef[1]
-        slope_amp = np.polyfit(t, np.log(np.abs(c)), 1)[0]
-        slope_phase = np.polyfit(t, np.unwrap(np.angle(c)), 1)[0]
-        assert slope_amp == pytest.approx(lam[k].real, rel=5e-3)
-        assert slope_phase == pytest.approx(lam[k].imag, rel=5e-3)
+        x0 = vecs[:, k].real / np.max(np.abs(vecs[:, k])) * 1e-5
+        periods = 4.0
+        t_end = min(periods * 2 * np.pi / lam[k].imag, 2.0 / abs(lam[k].real))
+        dt = t_end / 400
+        t = np.arange(0.0, t_end, dt)
+        sol = scipy.integrate.solve_ivp(lambda _t, x: nls.rhs(_t, x, u0), (0, t[-1]), x0, t_eval=t,
+                                        method="DOP853", rtol=1e-11, atol=1e-16)
+        assert sol.success
+        poles = _esprit_poles(sol.y / np.abs(sol.y).max(axis=1, keepdims=True).clip(1e-30), dt, 2)
+        p = poles[np.argmax(poles.imag)]
+        assert p.real == pytest.approx(lam[k].real, rel=1e-4)
+        assert p.imag == pytest.approx(lam[k].imag, rel=1e-4)
+        checked += 1
+    assert checked >= 2            # weave and wobble at least
+
+
+def test_printed_inertia_entries_where_appendix_2_is_self_consistent():
+    """Eq. A12 as printed: M11 = m, M13 = -m h, M33 = Jx (Jx about the ground line)."""
+    p = get_preset("ttw_ct29").params
+    M = model_for(29).parts.M_mech          # the mechanical inertia (Eq. A12 without the lag terms)
+    assert M[0, 0] == pytest.approx(p.total_mass_kg)
+    assert M[0, 2] == pytest.approx(-p.total_mass_kg * p.h_m)
+    assert M[2, 2] == pytest.approx(128.984)                 # Table 4's Jx, used as printed
+    assert M[0, 1] == 0.0                                     # G is the total centre of mass
+    # Yaw-roll coupling: the tensor entry -integral(x z dm) = +19.62 kg m^2 (Table 4 Jxz = -19.62
+    # read as the product of inertia, the sign the two-body layout gives).
+    assert M[1, 2] == pytest.approx(19.62) and M[2, 1] == pytest.approx(19.62)
+
+
+def test_roll_inertia_reading_moves_the_weave_as_documented():
+    """The README's reading table: ours against Jx read as central (adds m h^2)."""
+    p = get_preset("ttw_ct29").params
+    V = 65 / 3.6
+
+    def weave(params):
+        A = build_model("sharp71_equivalent", params).state_matrices([V])[0][0]
+        lam = np.linalg.eigvals(A)
+        osc = lam[lam.imag > 0.5]
+        return osc[np.argmin(osc.imag)]
+    ours = weave(p)
+    central = weave(p.with_overrides(Jx_kgm2=p.Jx_kgm2 + p.total_mass_kg * p.h_m ** 2))
+    assert ours.real == pytest.approx(-3.05, abs=0.02) and ours.imag == pytest.approx(10.07, abs=0.02)
+    assert abs(central - ours) > 1.0          # the reading matters: more than 1 1/s on the weave
 
 
 # -- the qualitative picture of Sect. 5 ----------------------------------------------

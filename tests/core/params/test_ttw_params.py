@@ -62,3 +62,61 @@ def test_unknown_keys_are_rejected_and_nested_overrides_merge():
     assert p.tyre_shape.side_force_shape == 1.5 and p.tyre_shape.aligning_shape == 2.2
     with pytest.raises(ValidationError, match="side_force_shape"):
         get_preset("ttw_ct29").params.with_overrides({"tyre_shape": {"side_force_shape": 5.0}})
+
+
+# -- reference points of the inertias and physical plausibility --------------------------
+
+def test_inertias_are_realisable_with_every_moment_about_g():
+    """Table 4's Jx, Jy about the ground below G; central set (25.3, 118.9, 104.86), Ixz +19.62.
+
+    The old validator took Jy as central and Jx not; read both about the same ground axes,
+    the central values pass the triangle inequality: 25.27 + 104.86 >= 118.93.
+    """
+    p = get_preset("ttw_ct29").params
+    Ic = p.central_inertia_kgm2
+    mh2 = 301.0 * 0.587 ** 2
+    assert Ic[0, 0] == pytest.approx(128.984 - mh2) and Ic[0, 0] == pytest.approx(25.27, abs=0.01)
+    assert Ic[1, 1] == pytest.approx(222.65 - mh2) and Ic[2, 2] == 104.86
+    assert Ic[0, 2] == pytest.approx(19.62)               # z-up tensor entry = -product
+    # roll radius of gyration about G: 0.29 m (a motorcycle with rider), not 0.655 m
+    assert math.sqrt(Ic[0, 0] / 301.0) == pytest.approx(0.290, abs=0.001)
+    # A Jx smaller than m h^2 leaves a negative central roll inertia: impossible, named.
+    with pytest.raises(ValidationError, match="Jx_kgm2"):
+        P(Jx_kgm2=90.0)
+
+
+def test_table_4_is_plausible_and_the_other_readings_are_flagged():
+    p = get_preset("ttw_ct29").params
+    assert p.plausibility() == ()
+    mh2 = p.total_mass_kg * p.h_m ** 2
+    # Entering a central Jx where this model reads it about the ground (the old reading in reverse):
+    # k_x = 0.655 m > h = 0.587 m, and the roll inertia exceeds the yaw inertia.
+    as_central = p.with_overrides(Jx_kgm2=p.Jx_kgm2 + mh2)
+    fields = {f for w in as_central.plausibility() for f in w.fields}
+    assert {"Jx_kgm2", "h_m", "Jz_kgm2"} <= fields
+    assert any("0.655" in w.message for w in as_central.plausibility())
+    # Jxz entered as the z-up tensor entry (+19.62): opposite sign to the two-body layout (-8.4).
+    flipped = p.with_overrides(Jxz_kgm2=19.62)
+    (w,) = flipped.plausibility()
+    assert w.fields == ("Jxz_kgm2",) and "-8.37" in w.message
+    for name in ("ttw_ct15", "ttw_ct46"):
+        assert PRESETS[name].params.plausibility() == ()
+
+
+def test_layout_product_of_inertia_has_the_sign_of_table_4():
+    from ttw_core.params.ttw import layout_product_of_inertia_kgm2
+    p = get_preset("ttw_ct29").params
+    # G1 0.693 m ahead of G and 0.209 m below it; G2 0.133 m behind and 0.038 m above.
+    assert layout_product_of_inertia_kgm2(p) == pytest.approx(-8.37, abs=0.01)
+    assert layout_product_of_inertia_kgm2(p) * p.Jxz_kgm2 > 0
+
+
+def test_uncertainty_declarations_are_checked_by_name():
+    p = get_preset("ttw_ct29").params
+    q = p.with_overrides(uncertainty={"Jx_kgm2": 10.0, "tyre_shape.side_force_shape": 0.1})
+    assert q.uncertainty["Jx_kgm2"] == 10.0
+    for bad, word in (({"no_such": 1.0}, "no_such"), ({"Jx_kgm2": -1.0}, "Jx_kgm2"),
+                      ({"Jx_kgm2": math.nan}, "uncertainty"), ({"tyre_shape": 1.0}, "tyre_shape"),
+                      ({"vehicle.nope": 1.0}, "vehicle.nope")):
+        with pytest.raises(ValidationError, match=word):
+            p.with_overrides(uncertainty=bad)

@@ -20,7 +20,7 @@ POSITIVE_FIELDS = [n for n, f in Meijaard2007Parameters.model_fields.items()
 
 
 def test_every_field_is_documented():
-    fields = Meijaard2007Parameters.model_fields
+    fields = Meijaard2007Parameters.physical_fields()
     assert len(fields) == 26
     symbols = set()
     for name, info in fields.items():

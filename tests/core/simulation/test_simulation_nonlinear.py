@@ -226,21 +226,23 @@ def test_sharp71_small_input_agrees_with_its_linearisation():
 
 def test_sharp71_quasi_static_lag_differs_at_second_order():
     """Documented: Appendix 2's quasi-static tyre lag (alphabar ~ alpha - sigma/V alpha') versus exact
-    lag states, 20 N m pulse at 65 km/h. Wobble |lambda| sigma / V = 0.058, so (|lambda| sigma/V)^2
-    = 3.3e-3; measured relative differences: steer 1.7e-3, yaw rate 1.9e-3, lateral velocity
-    1.4e-3, roll 9e-5 (roll carries little wobble)."""
+    lag states, 20 N m pulse at 65 km/h. The expansion's error is of order (|lambda| sigma/V)^2 of the
+    wobble (3.5e-3 here: |lambda| = 41.1 1/s). Measured relative differences: steer 1.9e-3, yaw rate
+    2.3e-3, lateral velocity 2.3e-3, roll 2.8e-4 (roll carries little wobble)."""
     model = sharp71()
     qs = simulate(model, V65, PULSE, duration_s=3.0)
     X = lag_state_response(model, V65, PULSE, 3.0)
     names = model.nonlinear_system(V65).state_names
     diffs = {out: rel_diff(qs.outputs[out], X[names.index(s)]) for out, s in OUTPUT_STATE.items()}
-    assert 1.2e-3 < diffs["steer_angle"] < 2.5e-3
-    assert 1.2e-3 < diffs["yaw_rate"] < 2.5e-3
-    assert 0.9e-3 < diffs["lateral_velocity"] < 2.0e-3
+    lam = np.linalg.eigvals(model.state_matrices([V65])[0][0])
+    second_order = (np.abs(lam[lam.imag > 0.5]).max() * model.params.front_relaxation_length_m / V65) ** 2
+    for out in ("steer_angle", "yaw_rate", "lateral_velocity"):
+        assert 0.3 * second_order < diffs[out] < second_order, out
+    assert diffs["roll_angle"] < 0.2 * second_order
     assert 3e-5 < diffs["roll_angle"] < 3e-4
     lam = np.linalg.eigvals(model.state_matrices([V65])[0][0])
     wobble = lam[np.argmax(lam.imag)]
-    assert model.lag_parameter(V65, wobble) ** 2 == pytest.approx(3.3e-3, rel=0.05)
+    assert model.lag_parameter(V65, wobble) ** 2 == pytest.approx(second_order, rel=1e-9)   # 3.5e-3
     # hence the quasi-static model is NOT the reference for the < 1e-3 agreement test
     nl = simulate(model, V65, HalfSinePulse(0.02, 0.05), duration_s=3.0, method="nonlinear")
     qs_small = simulate(model, V65, HalfSinePulse(0.02, 0.05), duration_s=3.0)
@@ -264,10 +266,10 @@ def test_sharp71_small_input_through_the_lag_effect():
 
 def test_sharp71_large_input_saturates():
     """Documented case, 65 km/h, 50 ms half-sine: at the track test's 20 N m the nonlinear peaks stay
-    within 0.5 % of linear; at 200 N m the front slip reaches ~0.15 rad (near the side-force peak
-    of Fig. 7a) and the peak roll is ~20 % and the peak steer ~10 % above linear."""
+    within 0.5 % of linear; at 200 N m the front slip nears the side-force peak of Fig. 7a and the
+    peak roll is 13 % and the peak steer 7 % above linear (measured)."""
     model = sharp71()
-    for peak, lo_roll, lo_steer in ((20.0, None, None), (200.0, 1.15, 1.05)):
+    for peak, lo_roll, lo_steer in ((20.0, None, None), (200.0, 1.08, 1.04)):
         pulse = HalfSinePulse(peak, 0.05)
         nl = simulate(model, V65, pulse, duration_s=3.0, method="nonlinear")
         X = lag_state_response(model, V65, pulse, 3.0)
@@ -282,8 +284,8 @@ def test_sharp71_large_input_saturates():
 
 
 def test_sharp71_capsize_low_speed():
-    """5 m/s: capsize pole +0.24 1/s. From a 0.05 rad lean both paths fall past 0.5 rad and stop:
-    linear at 5.1 s, nonlinear earlier, at 3.5 s (the camber thrust saturates as the lean grows:
+    """5 m/s: capsize pole +0.70 1/s. From a 0.05 rad lean both paths fall past 0.5 rad and stop:
+    linear at 1.90 s, nonlinear earlier, at 1.71 s (the camber thrust saturates as the lean grows:
     Fig. 7c shape, peak 0.75 Fz)."""
     model = sharp71()
     kw = dict(duration_s=40.0, initial_state={"phi": 0.05}, roll_limit_rad=0.5)
@@ -291,7 +293,7 @@ def test_sharp71_capsize_low_speed():
     lin = simulate(model, 5.0, None, **kw)
     for res in (nl, lin):
         assert res.terminated and res.termination_reason.startswith("capsized at t = ")
-        assert 2.0 < res.termination_time_s < 10.0
+        assert 1.0 < res.termination_time_s < 10.0
         assert res.n_samples < 10_001 and np.abs(res.outputs["roll_angle"]).max() <= 0.5
     assert nl.termination_time_s < lin.termination_time_s
 
