@@ -1,4 +1,4 @@
-"""Model registry: name -> model class.
+"""Vehicle models and their registry (:mod:`ttw_core.models.registry`).
 
 >>> from ttw_core.models import get_model_class, MODELS
 >>> sorted(MODELS)
@@ -7,39 +7,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Sequence
-
 from .base import LinearSystem, Model, NonlinearSystem, SpeedError
+from .registry import MODELS, build_model, get_model_class
 
-MODELS: dict[str, type[Model]] = {}
-
-
-def register(cls: type[Model]) -> type[Model]:
-    """Class decorator adding a model to the registry (names must be unique)."""
-    if cls.name in MODELS and MODELS[cls.name] is not cls:
-        raise ValueError(f"model name {cls.name!r} registered twice")
-    MODELS[cls.name] = cls
-    return cls
-
-
-def get_model_class(name: str) -> type[Model]:
-    try:
-        return MODELS[name]
-    except KeyError:
-        raise KeyError(f"unknown model {name!r}; known models: {sorted(MODELS)}") from None
-
-
-def build_model(name: str, params: Any = None, effects: Sequence[Any] = ()) -> Model:
-    """Instantiate a registered model from a parameter set (or dict of fields)."""
-    cls = get_model_class(name)
-    if isinstance(params, dict):
-        params = cls.parameter_class.model_validate(params)
-    return cls(params, effects)
-
-
-# Registration happens on import of the model modules.
-from . import sharp71 as _sharp71  # noqa: E402,F401
-from . import whipple as _whipple  # noqa: E402,F401
-
-__all__ = ["MODELS", "register", "get_model_class", "build_model", "Model", "LinearSystem",
-           "NonlinearSystem", "SpeedError"]
+__all__ = ["MODELS", "get_model_class", "build_model", "Model", "LinearSystem", "NonlinearSystem", "SpeedError"]

@@ -54,354 +54,26 @@ The assembled model does not depend on the order of the effects.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any, Callable, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.linalg
 
-from ..params.ttw import EquivalentMotorcycleParameters
-from . import register
 from ..effects.contributions import GeneralizedForce, SteerImpedance, StructuralDof, TyreLag
+from ..params.ttw import EquivalentMotorcycleParameters
 from .base import Model, NonlinearSystem
+from .sharp71_assembly import STRUCTURAL_DOFS, Sharp71Assembly, assemble, generator_values
+from .sharp71_nonlinear import nonlinear_system
+from .sharp71_parts import Sharp71Parts, build_parts, quasi_static_coefficients, quasi_static_matrices
+
+__all__ = ["Sharp71Equivalent", "Sharp71Parts", "Sharp71Assembly", "build_parts", "assemble", "generator_values",
+           "quasi_static_coefficients", "STRUCTURAL_DOFS", "QUASI_STATIC_LAG_LIMIT"]
 
 #: A lag parameter |lambda| sigma / V above this flags the quasi-static expansion as untrustworthy.
 QUASI_STATIC_LAG_LIMIT = 0.5
 
 
-@dataclass(frozen=True)
-class Sharp71Parts:
-    """Speed-independent building blocks of the equivalent model.
-
-    ``M_mech q'' + (C_mech0 + V C_mech1) q' + K_mech q = sum_i Q_i + F u`` with the
-    tyre generalised forces ``Q_i = wF_i Fy_i + wM_i Mz_i``. Tyre kinematics:
-    ``alpha_i = sq_i . q + (sqd_i . q') / V``, camber ``gamma_i = gq_i . q``.
-
-    Arrays: M_mech, C_mech0, C_mech1, K_mech (4, 4); F (4, 1); wF, wM, sq, sqd,
-    gq (2, 4) (rows: front, rear); C_alpha, C_gamma, C_Mz, sigma, Fz (2,).
-    """
-
-    M_mech: np.ndarray
-    C_mech0: np.ndarray
-    C_mech1: np.ndarray
-    K_mech: np.ndarray
-    F: np.ndarray
-    wF: np.ndarray
-    wM: np.ndarray
-    sq: np.ndarray
-    sqd: np.ndarray
-    gq: np.ndarray
-    C_alpha: np.ndarray
-    C_gamma: np.ndarray
-    C_Mz: np.ndarray
-    sigma: np.ndarray
-    Fz: np.ndarray
-
-
-def build_parts(p: EquivalentMotorcycleParameters) -> Sharp71Parts:
-    """Assemble :class:`Sharp71Parts` from Table 4 parameters (SI).
-
-    Every entry is derived by Newton-Euler about G for small motions in straight
-    running; comments give the origin of each term and the printed Eq. A12-A14
-    entry it corresponds to (rows/columns ordered y, psi, phi, delta).
-    """
-    m, m1 = p.total_mass_kg, p.front_mass_kg
-    # Whole-vehicle inertia about O (ground point below G), z up, tensor entries:
-    # roll about the ground line Jx (Table 4 as printed), yaw Jz, yaw-roll entry
-    # -integral(x z dm) = -Jxz_kgm2 (= +19.62 for Table 4).
-    I_O = p.inertia_about_ground_kgm2
-    Jx_ground, Jz, Ixz = I_O[0, 0], I_O[2, 2], I_O[0, 2]
-    J1z, J1xz = p.front_Jz_kgm2, p.front_Jxz_kgm2
-    a, b, c1, e, h, h1 = p.a_m, p.b_m, p.c1_m, p.e_m, p.h_m, p.h1_m
-    e1 = p.e1_m  # trail normal to the steering axis ('CT, x1 direction')
-    eta = p.caster_angle_rad
-    se, ce = math.sin(eta), math.cos(eta)
-    g = p.gravity_mps2
-    Fz1, Fz2 = p.Fz1_N, p.Fz2_N
-    rt = p.crown_radius_m
-
-    # -- inertia (Eq. A12 without the tyre-lag terms) ---------------------------
-    # Front-body angular momentum per unit steer rate, about G1, resolved in
-    # vehicle axes: steering axis s = (-sin eta, 0, cos eta), x1 = (cos eta, 0, sin eta):
-    #   H = J1xz dd x1 + J1z dd s  ->  yaw: J1z cos eta + J1xz sin eta,
-    #                                  roll: -J1z sin eta + J1xz cos eta.
-    # (J1xz enters as a tensor entry of body 1; Table 4 gives 0, so its sign convention moves no number.)
-    yaw_steer = m1 * e * c1 + J1z * ce + J1xz * se
-    roll_steer = -m1 * e * h1 - J1z * se + J1xz * ce
-    M = np.array([
-        # y: m(v' + V r) - m h phi'' + m1 e delta'' (G is the total centre of mass, so no psi'' term)
-        [m, 0.0, -m * h, m1 * e],
-        # psi: about the vertical through G; yaw-roll coupling by the tensor entry.
-        [0.0, Jz, Ixz, yaw_steer],
-        # phi: about the ground line: the printed M33 = Jx, with Table 4's Jx read about
-        # that line (its central value Jx - m h^2 = 25.3 kg m^2 is a 0.29 m radius of
-        # gyration; read as central, 0.655 m would exceed G's height). M13 = -m h.
-        [-m * h, Ixz, Jx_ground, roll_steer],
-        # delta: front body about the steering axis: J1z (central, z1 parallel to the
-        # axis) + m1 e^2. The printed M44 = J1x is the roll inertia of body 1, which
-        # enters no consistent equation (Jx already holds the whole vehicle).
-        [m1 * e, yaw_steer, roll_steer, J1z + m1 * e * e],
-    ])
-
-    # -- velocity-proportional mechanical terms (Eq. A13 without tyres) ---------
-    hs1 = p.Jp1_kgm2 / p.R01_m           # front spin momentum per unit speed [kg m]
-    hs = hs1 + p.Jp2_kgm2 / p.R02_m      # total spin momentum per unit speed [kg m]
-    # Spin angular momentum points along +y (left) for forward rolling; omega x H gives
-    # the gyroscopic couples. Matches printed C23, C32, C34, C42, C43, C24 (gyro part).
-    C1 = np.array([
-        [0.0, m, 0.0, 0.0],                              # m V r (centripetal)
-        [0.0, 0.0, hs, -hs1 * se],                       # yaw: +hs phi', front spin x steer
-        [0.0, -(m * h + hs), 0.0, -hs1 * ce],            # roll: -m h V r - spin x yaw
-        [0.0, m1 * e + hs1 * se, hs1 * ce, 0.0],         # steer: m1 e V r + spin couples
-    ])
-    C0 = np.zeros((4, 4))
-    C0[3, 3] = p.steer_damping_Nms_per_rad               # c_delta
-
-    # -- gravity, normal loads and crown radius (Eq. A14 without tyre forces) ---
-    # Roll: weight at G moves -h phi (destabilising); each vertical load acts at the
-    # contact point displaced by -rt*gamma (migration, Eq. 4), counted ONCE (the
-    # printed -mg(h - rt) + Fz1 rt + Fz2 rt counts it twice).
-    # Steer-roll coupling: weight of body 1 (offset e ahead of the axis) and the front
-    # normal load (trail e1 behind it); symmetric conservative part, as in Meijaard
-    # 2007's K0 (S_A g = m1 g e + Fz1 e1).
-    SA = m1 * g * e + Fz1 * e1
-    K = np.zeros((4, 4))
-    K[2, 2] = -m * g * h + (Fz1 + Fz2) * rt
-    K[2, 3] = SA - Fz1 * rt * se
-    K[3, 2] = SA - Fz1 * rt * se
-    K[3, 3] = -SA * se + Fz1 * rt * se * se
-
-    F = np.array([[0.0], [0.0], [0.0], [1.0]])  # steering torque on the steer equation
-
-    # -- tyres ---------------------------------------------------------------
-    # Side force at the contact point: lateral 1, yaw +a / -b, steer -e1 (a leftward
-    # force behind the axis turns the wheel right). Aligning moment about z: yaw 1,
-    # steer cos eta (projection of z on the steering axis).
-    wF = np.array([[1.0, a, 0.0, -e1], [1.0, -b, 0.0, 0.0]])
-    wM = np.array([[0.0, 1.0, 0.0, ce], [0.0, 1.0, 0.0, 0.0]])
-    # Slip: front wheel heads delta cos eta; contact-point lateral velocity
-    # v + a r - e1 delta' (Sharp 1971: alpha_f = delta cos eps - (v + a r - t delta')/u).
-    sq = np.array([[0.0, 0.0, 0.0, ce], [0.0, 0.0, 0.0, 0.0]])
-    sqd = np.array([[-1.0, -a, 0.0, e1], [-1.0, b, 0.0, 0.0]])
-    # Camber: front wheel leans phi - delta sin eta (steering left tips it left).
-    gq = np.array([[0.0, 0.0, 1.0, -se], [0.0, 0.0, 1.0, 0.0]])
-    Fz = np.array([Fz1, Fz2])
-    C_alpha = np.array([p.C1alpha_per_load, p.C2alpha_per_load]) * Fz
-    C_gamma = np.array([p.C1gamma_per_load, p.C2gamma_per_load]) * Fz
-    C_Mz = np.array([p.C1Mz_per_load_m, p.C2Mz_per_load_m]) * Fz
-    sigma = np.array([p.front_relaxation_length_m, p.rear_relaxation_length_m])
-    return Sharp71Parts(M, C0, C1, K, F, wF, wM, sq, sqd, gq, C_alpha, C_gamma, C_Mz, sigma, Fz)
-
-
-# -- assembly of effect contributions ----------------------------------------------------
-
-#: Optional coordinates of the generated multibody model, in their fixed order.
-STRUCTURAL_DOFS: tuple[str, ...] = ("frame_twist", "front_lateral_flex", "rider_lean")
-
-
-def quasi_static_coefficients(P: Sharp71Parts, sigma: np.ndarray) -> dict[str, np.ndarray]:
-    """``M0, M2, C0, C1, Cm1, K, F`` of the quasi-static tyre-lag form for parts ``P`` (any size).
-
-    ``M = M0 + M2/V^2``, ``C = C0 + V C1 + Cm1/V``; ``sigma`` (2,) are the
-    relaxation lengths used in the expansion ``alphabar ~ alpha - (sigma/V) alpha'``.
-    """
-    n = P.M_mech.shape[0]
-    # Tyre generalised force per unit lagged slip: k_i = wF_i C_ialpha - wM_i C_iMz.
-    k = P.wF * P.C_alpha[:, None] - P.wM * P.C_Mz[:, None]
-    kcam = P.wF * P.C_gamma[:, None]
-    M2 = np.zeros((n, n)); Cm1 = np.zeros((n, n)); Kt = np.zeros((n, n))
-    for i in range(2):
-        # -Q_i with alphabar = sq q + sqd q'/V - (sigma/V)(sq q' + sqd q''/V):
-        M2 += sigma[i] * np.outer(k[i], P.sqd[i])          # sigma/V^2 inertia-like terms
-        Cm1 -= np.outer(k[i], P.sqd[i])                    # 1/V: slip-velocity damping
-        Cm1 += sigma[i] * np.outer(k[i], P.sq[i])          # (sigma/V) * steer-slip rate
-        Kt -= np.outer(k[i], P.sq[i])                      # steer slip stiffness
-        Kt += np.outer(kcam[i], P.gq[i])                   # camber thrust
-    return {"M0": P.M_mech, "M2": M2, "C0": P.C_mech0, "C1": P.C_mech1, "Cm1": Cm1, "K": P.K_mech + Kt,
-            "F": P.F}
-
-
-@dataclass(frozen=True)
-class Sharp71Assembly:
-    """The equivalent model with its effects assembled (speed-independent pieces).
-
-    Attributes
-    ----------
-    dof_names, dof_units : coordinates, base first then structural dofs in
-        :data:`STRUCTURAL_DOFS` order (independent of the order of the effects).
-    parts : :class:`Sharp71Parts` of all coordinates (n x n, 2 x n).
-    lag : the tyre-lag contribution, or None for the quasi-static form.
-    forces : (dof index, function(q, q_dot)) nonlinear generalised forces.
-    """
-
-    dof_names: tuple[str, ...]
-    dof_units: tuple[str, ...]
-    parts: Sharp71Parts
-    lag: TyreLag | None
-    forces: tuple[tuple[int, Callable[[Any, Any], Any]], ...]
-
-    def sigma(self, speeds_mps: np.ndarray) -> np.ndarray:
-        """(s, 2) relaxation lengths [m] of the lag states (lag effect) or of the quasi-static form."""
-        v = np.atleast_1d(np.asarray(speeds_mps, dtype=float))
-        if self.lag is None:
-            return np.broadcast_to(self.parts.sigma, (v.size, 2)).copy()
-        return self.lag.sigma(v, self.parts.sigma, self.parts.C_alpha)
-
-    @cached_property
-    def lagged(self) -> tuple[bool, ...]:
-        """Which tyres (front, rear) carry a lag state."""
-        if self.lag is None:
-            return (False, False)
-        return tuple(bool(s > 0) for s in self.sigma(np.array([1.0]))[0])
-
-    @cached_property
-    def quasi_static(self) -> dict[str, np.ndarray]:
-        return quasi_static_coefficients(self.parts, self.parts.sigma)
-
-    @cached_property
-    def lag_form(self) -> dict[str, np.ndarray]:
-        """Pieces of the lag-state form: lag-free tyres enter algebraically (sigma = 0)."""
-        P = self.parts
-        n = P.M_mech.shape[0]
-        k = P.wF * P.C_alpha[:, None] - P.wM * P.C_Mz[:, None]
-        kcam = P.wF * P.C_gamma[:, None]
-        K = P.K_mech + sum(np.outer(kcam[i], P.gq[i]) for i in range(2))
-        Cm1 = np.zeros((n, n))
-        lag_idx = [i for i in range(2) if self.lagged[i]]
-        for i in range(2):
-            if not self.lagged[i]:
-                K = K - np.outer(k[i], P.sq[i])
-                Cm1 = Cm1 - np.outer(k[i], P.sqd[i])
-        return {"K": K, "Cm1": Cm1, "klag": k[lag_idx].T.copy(), "sq": P.sq[lag_idx], "sqd": P.sqd[lag_idx],
-                "idx": np.array(lag_idx, dtype=int), "Minv": np.linalg.inv(P.M_mech)}
-
-
-def _parts_with(P: Sharp71Parts, **changes: np.ndarray) -> Sharp71Parts:
-    return replace(P, **changes)
-
-
-def assemble(params: EquivalentMotorcycleParameters, contributions: tuple[Any, ...]) -> Sharp71Assembly:
-    """Assemble the linear-path (and nonlinear-path) pieces of the model with its effects.
-
-    Structural dofs come from the generated multibody module (Kane's method,
-    ``tools/derive_sharp71.py``); the base block is the hand derivation
-    :func:`build_parts` (the two agree, ``tests/core/effects/test_generated_sharp71.py``).
-    """
-    structural = {c.key: c for c in contributions if isinstance(c, StructuralDof)}
-    unknown = sorted(set(structural) - set(STRUCTURAL_DOFS))
-    if unknown:
-        raise ValueError(f"sharp71_equivalent: unknown structural dof(s) {unknown}; known: {STRUCTURAL_DOFS}")
-    imp = [c for c in contributions if isinstance(c, SteerImpedance)]
-    overrides = [c.damping_override_Nms_per_rad for c in imp if c.damping_override_Nms_per_rad is not None]
-    if len(overrides) > 1:
-        raise ValueError("sharp71_equivalent: two effects replace the steer damping c_delta; keep one")
-    J_add = float(sum(c.inertia_kgm2 for c in imp))
-    lags = [c for c in contributions if isinstance(c, TyreLag)]
-    if len(lags) > 1:
-        raise ValueError("sharp71_equivalent: two effects define the tyre relaxation (tyre_relaxation_lag, "
-                         "tyre_lateral_compliance); use one")
-    p = params
-    if J_add:
-        p = params.model_copy(update={"front_Jz_kgm2": params.front_Jz_kgm2 + J_add})
-    P = build_parts(p)
-    dofs = ["y", "psi", "phi", "delta"]
-    units = ["m", "rad", "rad", "rad"]
-    if structural:
-        from . import _sharp71_generated as gen
-        active = [k for k in STRUCTURAL_DOFS if k in structural]
-        vals = generator_values(p, [structural[k] for k in active])
-        if "rider_lean" in structural:
-            _check_rear_body(p, vals)
-        G = gen.evaluate(vals)
-        idx = [0, 1, 2, 3] + [gen.COORDINATES.index(k) for k in active]
-        ix = np.ix_(idx, idx)
-        M, C0, C1, K = G["M"][ix], G["C0"][ix], G["C1"][ix], G["K"][ix]
-        # Base block: the hand derivation (equal to the generated one, see the tests).
-        for X, Y in ((M, P.M_mech), (C0, P.C_mech0), (C1, P.C_mech1), (K, P.K_mech)):
-            X[:4, :4] = Y
-        F = G["F"][idx]
-        rows = {name: G[name][:, idx] for name in ("wF", "wM", "sq", "sqd", "gq")}
-        for name, Y in (("wF", P.wF), ("wM", P.wM), ("sq", P.sq), ("sqd", P.sqd), ("gq", P.gq)):
-            rows[name][:, :4] = Y
-        P = _parts_with(P, M_mech=M, C_mech0=C0, C_mech1=C1, K_mech=K, F=F, **rows)
-        dofs += active
-        units += [structural[k].unit for k in active]
-    if imp:
-        C0, C1, K = P.C_mech0.copy(), P.C_mech1.copy(), P.K_mech.copy()
-        if overrides:
-            C0[3, 3] += overrides[0] - p.steer_damping_Nms_per_rad
-        for c in imp:
-            K[3, 3] += c.stiffness_Nm_per_rad
-            C0[3, 3] += c.damping_Nms_per_rad
-            C1[3, 3] += c.damping_per_speed_Nms_per_rad_per_mps
-        P = _parts_with(P, C_mech0=C0, C_mech1=C1, K_mech=K)
-    forces = []
-    for c in contributions:
-        if isinstance(c, GeneralizedForce):
-            if c.dof not in dofs:
-                raise ValueError(f"sharp71_equivalent: generalised force on unknown coordinate {c.dof!r}")
-            forces.append((dofs.index(c.dof), c.function))
-    for arr in (P.M_mech, P.C_mech0, P.C_mech1, P.K_mech, P.F, P.wF, P.wM, P.sq, P.sqd, P.gq):
-        arr.setflags(write=False)
-    return Sharp71Assembly(tuple(dofs), tuple(units), P, lags[0] if lags else None, tuple(forces))
-
-
-def _check_rear_body(p: EquivalentMotorcycleParameters, vals: dict[str, float]) -> None:
-    """The rear body left after taking out the rider's upper body must be a rigid body."""
-    m_r, x_r, h_r = vals["m_r"], vals["x_r"], vals["h_r"]
-    m2 = p.total_mass_kg - p.front_mass_kg - m_r
-    if m2 <= 0:
-        raise ValueError(f"rider_lean.mass_kg = {m_r:.6g} kg leaves no mass in the rear body "
-                         f"(total {p.total_mass_kg} kg - front {p.front_mass_kg} kg)")
-    eta = p.caster_angle_rad
-    x1 = np.array([math.cos(eta), 0.0, math.sin(eta)])
-    s = np.array([-math.sin(eta), 0.0, math.cos(eta)])
-    ey = np.array([0.0, 1.0, 0.0])
-    I1 = (p.front_Jx_kgm2 * np.outer(x1, x1) + p.front_Jy_kgm2 * np.outer(ey, ey) + p.front_Jz_kgm2 * np.outer(s, s)
-          + p.front_Jxz_kgm2 * (np.outer(x1, s) + np.outer(s, x1)))
-    It = p.central_inertia_kgm2
-    Ir = np.array([[vals["Jr_x"], 0, vals["Jr_xz"]], [0, vals["Jr_x"], 0], [vals["Jr_xz"], 0, vals["Jr_z"]]])
-
-    def pa(mass, r):
-        return mass * ((r @ r) * np.eye(3) - np.outer(r, r))
-
-    G = np.array([0.0, 0.0, p.h_m]); G1 = np.array([p.c1_m, 0.0, p.h1_m]); Gr = np.array([x_r, 0.0, h_r])
-    G2 = (p.total_mass_kg * G - p.front_mass_kg * G1 - m_r * Gr) / m2
-    I2 = It - I1 - pa(p.front_mass_kg, G1 - G) - Ir - pa(m_r, Gr - G) - pa(m2, G2 - G)
-    lateral = I2[np.ix_([0, 2], [0, 2])]          # roll/yaw block: the one lateral motion sees
-    if np.linalg.eigvalsh(lateral)[0] <= 0:
-        raise ValueError("rider_lean: taking the upper body (mass_kg, roll_inertia_kgm2, yaw_inertia_kgm2, "
-                         "product_xz_kgm2, cg_height_m, cg_ahead_of_g_m) out of the rear body leaves it a roll/yaw "
-                         f"inertia that no rigid body has ({np.round(lateral, 4).tolist()} kg m^2)")
-
-
-def generator_values(p: EquivalentMotorcycleParameters, structural: list[StructuralDof]) -> dict[str, float]:
-    """Values of the generated module's symbols: Table 4 parameters plus the active dofs' own.
-
-    Symbols of inactive dofs get neutral values (no rider mass), which leaves the
-    base block untouched (the generated rear body is "total minus the others").
-    """
-    from . import _sharp71_generated as gen
-    vals = dict(gen.NEUTRAL_VALUES)
-    Ic = p.central_inertia_kgm2          # the generator's Jx, Jy, Jz, Jxz: central tensor entries
-    vals.update({
-        "m": p.total_mass_kg, "m1": p.front_mass_kg, "Jx": Ic[0, 0], "Jy": Ic[1, 1], "Jz": Ic[2, 2],
-        "Jxz": Ic[0, 2], "J1x": p.front_Jx_kgm2, "J1y": p.front_Jy_kgm2, "J1z": p.front_Jz_kgm2,
-        "J1xz": p.front_Jxz_kgm2, "a": p.a_m, "b": p.b_m, "c1": p.c1_m, "e": p.e_m, "e1": p.e1_m,
-        "eta": p.caster_angle_rad, "h": p.h_m, "h1": p.h1_m, "g": p.gravity_mps2, "Fz1": p.Fz1_N,
-        "Fz2": p.Fz2_N, "rt": p.crown_radius_m, "Jp1": p.Jp1_kgm2, "Jp2": p.Jp2_kgm2, "R01": p.R01_m,
-        "R02": p.R02_m, "c_delta": p.steer_damping_Nms_per_rad,
-    })
-    for c in structural:
-        for sym, val in c.values:
-            if sym not in gen.DOF_SYMBOLS[c.key]:
-                raise ValueError(f"structural dof {c.key!r}: unknown generator symbol {sym!r}")
-            vals[sym] = float(val)
-    return vals
-
-
-@register
 class Sharp71Equivalent(Model):
     """Four-DOF equivalent motorcycle of the TTW (Amati 2011 Sect. 3.4, App. 2).
 
@@ -487,7 +159,7 @@ class Sharp71Equivalent(Model):
 
     def second_order(self, speeds_mps: np.ndarray):
         """Batched M, C, K (s, 4, 4) and F (s, 4, 1) of the base model (no effects)."""
-        return _quasi_static_matrices(self._coeffs, speeds_mps)
+        return quasi_static_matrices(self._coeffs, speeds_mps)
 
     @cached_property
     def _coeffs(self) -> dict[str, np.ndarray]:
@@ -499,13 +171,13 @@ class Sharp71Equivalent(Model):
         asm = self.assembly
         if asm.lag is not None:
             return None
-        return _quasi_static_matrices(asm.quasi_static, v)
+        return quasi_static_matrices(asm.quasi_static, v)
 
     def _descriptor(self, v: np.ndarray):
         asm = self.assembly
         if asm.lag is None:
             from .base import second_order_to_descriptor
-            return second_order_to_descriptor(*_quasi_static_matrices(asm.quasi_static, v))
+            return second_order_to_descriptor(*quasi_static_matrices(asm.quasi_static, v))
         return self._lag_descriptor(asm, v)
 
     @staticmethod
@@ -627,140 +299,6 @@ class Sharp71Equivalent(Model):
 
     # -- nonlinear path ------------------------------------------------------------
     def nonlinear_system(self, speed_mps: float) -> NonlinearSystem:
-        """Small-angle mechanics with saturating tyres and exact lag states.
+        """Small-angle mechanics with saturating tyres and exact lag states (:mod:`.sharp71_nonlinear`)."""
+        return nonlinear_system(self, speed_mps)
 
-        States: (q, q', front_slip_lagged, rear_slip_lagged), q including the
-        coordinates added by effects. Tyre characteristics are
-        Magic-Formula-type curves ``D sin(C atan(B x))`` (shapes of Fig. 7)
-        whose slope at zero equals the linear coefficient of Table 4 (B C D = C),
-        peaks from ``params.tyre_shape``:
-
-        * side force ``Fy_alpha(alphabar)``, aligning torque ``Mz(alphabar)`` (sign
-          reverses beyond its peak when the shape factor exceeds 1),
-        * camber thrust ``Fy_gamma(gamma)``; combined side force is their sum
-          (the paper neglects slip-camber interaction, Sect. 3 assumption 6).
-
-        Relaxation lengths are the parameter set's, or those of a
-        ``tyre_relaxation_lag`` / ``tyre_lateral_compliance`` effect; a tyre with
-        zero relaxation length has no lag state (its slip is algebraic).
-        Effects' structural coordinates and steer impedances enter the (linear)
-        mechanics; nonlinear generalised forces (``steering_coulomb_friction``)
-        are added to the right-hand side. Vertical loads stay at their static
-        values (no lateral load transfer: a single-track equivalent).
-        Linearising this system about x = 0 gives exactly :meth:`state_matrices`
-        of the same model with a tyre-lag effect (except for nonlinear-only
-        effects, whose linearisation at zero is not their linear contribution).
-        """
-        V = float(self.check_speeds([speed_mps], name="speed_mps")[0])
-        asm = self._assembly_for("nonlinear")
-        if asm.lag is None:
-            asm = replace(asm, lag=TyreLag())          # lag states with the parameter set's sigma
-        P = asm.parts
-        n = P.M_mech.shape[0]
-        sig_all = asm.sigma(np.array([V]))[0]
-        lagged = np.flatnonzero(sig_all > 0)
-        sig = sig_all[lagged]
-        ts = self.params.tyre_shape
-        Dy = ts.side_force_peak_per_load * P.Fz
-        Cy = ts.side_force_shape
-        By = P.C_alpha / (Cy * Dy)
-        Dm = ts.aligning_peak_per_load_m * P.Fz
-        Cm = ts.aligning_shape
-        Bm = np.where(P.C_Mz > 0, P.C_Mz / (Cm * Dm), 0.0)
-        Dg = ts.camber_force_peak_per_load * P.Fz
-        Cg = ts.camber_force_shape
-        Bg = np.where(P.C_gamma > 0, P.C_gamma / (Cg * Dg), 0.0)
-        Cmech = P.C_mech0 + V * P.C_mech1
-        # Everything linear is folded into one matrix once per speed (M_mech is constant):
-        # x' = L x + G_F fy + G_M mz + b u + sum_k e_k f_k(q_k, q_k'),
-        # with the tyre forces acting through M^-1 wF^T and M^-1 wM^T.
-        Minv = np.linalg.inv(P.M_mech)
-        nl = lagged.size
-        N = 2 * n + nl
-        L = np.zeros((N, N))
-        L[:n, n:2 * n] = np.eye(n)
-        L[n:2 * n, :n] = -Minv @ P.K_mech
-        L[n:2 * n, n:2 * n] = -Minv @ Cmech
-        S = np.hstack([P.sq, P.sqd / V])                   # slip = S @ x[:2n]
-        Gq = np.hstack([P.gq, np.zeros_like(P.gq)])         # camber = Gq @ x[:2n]
-        GF = Minv @ P.wF.T                                  # (n, 2)
-        GM = Minv @ P.wM.T
-        bu = Minv @ P.F[:, 0]
-        k_over_sig = V / sig
-        for j, i in enumerate(lagged):                      # lag rows: z' = (V/sigma)(alpha - z)
-            L[2 * n + j, :2 * n] = k_over_sig[j] * S[i]
-            L[2 * n + j, 2 * n + j] = -k_over_sig[j]
-        algebraic = np.setdiff1d(np.arange(2), lagged)
-        forces = tuple((k, fn, Minv[:, k].copy()) for k, fn in asm.forces)
-        ratio = self.params.tilt_lever_ratio
-
-        def tyre_forces(abar: np.ndarray, gamma: np.ndarray):
-            fy = Dy * np.sin(Cy * np.arctan(By * abar)) - Dg * np.sin(Cg * np.arctan(Bg * gamma))
-            mz = -Dm * np.sin(Cm * np.arctan(Bm * abar))
-            return fy, mz
-
-        def slips(x: np.ndarray) -> np.ndarray:
-            abar = S @ x[:2 * n] if algebraic.size else np.empty(2)
-            abar[lagged] = x[2 * n:]
-            return abar
-
-        def rhs(t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-            abar = slips(x)
-            fy, mz = tyre_forces(abar, Gq @ x[:2 * n])
-            dx = L @ x
-            dx[n:2 * n] += GF @ fy + GM @ mz + bu * float(u[0])
-            for k, fn, col in forces:
-                dx[n:2 * n] += col * float(fn(x[k], x[n + k]))
-            return dx
-
-        def _dmf(D, C, B, xv):
-            # d/dx [D sin(C atan(B x))]
-            return D * np.cos(C * np.arctan(B * xv)) * C * B / (1.0 + (B * xv) ** 2)
-
-        def jacobian(t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-            abar = slips(x)
-            gamma = Gq @ x[:2 * n]
-            dfy_da = _dmf(Dy, Cy, By, abar)
-            dfy_dg = -_dmf(Dg, Cg, Bg, gamma)
-            dmz_da = -_dmf(Dm, Cm, Bm, abar)
-            J = L.copy()
-            # slip sensitivity: lagged tyres through their state, algebraic ones through S
-            dA = np.zeros((2, N))
-            for j, i in enumerate(lagged):
-                dA[i, 2 * n + j] = 1.0
-            for i in algebraic:
-                dA[i, :2 * n] = S[i]
-            dG = np.zeros((2, N)); dG[:, :2 * n] = Gq
-            J[n:2 * n] += GF @ (dfy_da[:, None] * dA + dfy_dg[:, None] * dG) + GM @ (dmz_da[:, None] * dA)
-            for k, fn, col in forces:
-                qk, vk = x[k], x[n + k]
-                hq = 1e-7 * max(1.0, abs(qk)); hv = 1e-7 * max(1e-3, abs(vk))
-                dq = (float(fn(qk + hq, vk)) - float(fn(qk - hq, vk))) / (2 * hq)
-                dv = (float(fn(qk, vk + hv)) - float(fn(qk, vk - hv))) / (2 * hv)
-                J[n:2 * n, k] += col * dq
-                J[n:2 * n, n + k] += col * dv
-            return J
-
-        names = asm.dof_names
-        i_phi, i_delta = names.index("phi"), names.index("delta")
-        i_v, i_r = n + names.index("y"), n + names.index("psi")
-
-        def outputs(xs: np.ndarray) -> dict[str, np.ndarray]:
-            xs = np.asarray(xs)
-            return {"steer_angle": xs[i_delta], "roll_angle": xs[i_phi], "tilt_lever_angle": ratio * xs[i_phi],
-                    "yaw_rate": xs[i_r], "lateral_velocity": xs[i_v]}
-
-        state_names = names + tuple(f"{d}_dot" for d in names) + tuple(self.lag_state_names[i] for i in lagged)
-        units = asm.dof_units + tuple(f"{u}/s" for u in asm.dof_units) + ("rad",) * nl
-        return NonlinearSystem(V, state_names, units, self.input_names, rhs, outputs, jacobian=jacobian,
-                               initial_state=np.zeros(len(state_names)))
-
-
-def _quasi_static_matrices(c: dict[str, np.ndarray], speeds_mps: np.ndarray):
-    v = np.asarray(speeds_mps, dtype=float)[:, None, None]
-    n = c["M0"].shape[0]
-    M = c["M0"] + c["M2"] / v**2
-    C = c["C0"] + v * c["C1"] + c["Cm1"] / v
-    K = np.broadcast_to(c["K"], M.shape).copy()
-    F = np.broadcast_to(c["F"], (M.shape[0], n, c["F"].shape[1])).copy()
-    return M, C, K, F

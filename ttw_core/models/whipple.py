@@ -30,7 +30,6 @@ from typing import ClassVar
 import numpy as np
 
 from ..params.whipple import Meijaard2007Parameters
-from . import register
 from .base import Model
 
 
@@ -116,7 +115,6 @@ def canonical_matrices(params: Meijaard2007Parameters) -> tuple[np.ndarray, np.n
     return M, C1, K0, K2
 
 
-@register
 class WhippleBenchmark(Model):
     """The Whipple bicycle model linearised about upright straight running (Meijaard 2007).
 
