@@ -17,8 +17,8 @@ leading speed axis, and the explicit state matrices come from one batched
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
 
@@ -66,6 +66,37 @@ class LinearSystem:
             return self.state_names.index(name)
         except ValueError:
             raise KeyError(f"unknown state {name!r}; states are {self.state_names}") from None
+
+
+@dataclass(frozen=True)
+class ModeFeatures:
+    """Shape features of one tracked mode, averaged over the labelling reference grid.
+
+    Passed to :meth:`Model.label_modes` by :func:`ttw_core.stability.eigen_sweep`.
+
+    Attributes
+    ----------
+    eigenvalues : (r,) complex, the mode's representative eigenvalue at each reference
+        speed (Im >= 0).
+    speeds_mps : (r,) the reference speeds [m/s].
+    oscillatory : complex at more than 20 % of the reference speeds.
+    oscillatory_at_top : complex at the highest reference speed.
+    zero : |lambda| ~ 0 at every reference speed (a neutral coordinate).
+    shares : coordinate or added-state name -> mean share |x_i| / sum_k |x_k| over the
+        coordinates q (and added first-order states) of the eigenvector.
+    """
+
+    eigenvalues: np.ndarray
+    speeds_mps: np.ndarray
+    oscillatory: bool
+    oscillatory_at_top: bool
+    zero: bool
+    shares: Mapping[str, float]
+
+    @property
+    def dominant(self) -> str:
+        """The coordinate with the largest share."""
+        return max(self.shares, key=self.shares.get)
 
 
 @dataclass(frozen=True)
@@ -279,6 +310,15 @@ class Model(ABC):
 
     def _descriptor(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return second_order_to_descriptor(*self._second_order_with_effects(v))
+
+    def label_modes(self, features: Sequence[ModeFeatures]) -> list[str | None] | None:
+        """Model-specific mode labels, one per entry of ``features`` (None: left to the generic rule).
+
+        :func:`ttw_core.stability.eigen_sweep` asks the model first and labels the rest by
+        its generic shape rule (weave, wobble, capsize, castor, ...). The default defers
+        everything to the generic rule.
+        """
+        return None
 
     def state_matrices(self, speeds_mps: Any) -> tuple[np.ndarray, np.ndarray]:
         """Batched explicit state matrices A (s, n, n) and B (s, n, m): ``x' = A x + B u``."""
