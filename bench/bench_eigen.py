@@ -9,10 +9,16 @@ Prints microseconds per speed for
   package is installed (``pip install bicycleparameters``; dev only, not a dependency).
 
 All measured in the same run (best of N repeats). Run: ``python bench/bench_eigen.py``.
+
+``python bench/bench_eigen.py --critical-speeds`` prints instead the critical speeds of the
+TTW presets with the quasi-static lag of Appendix 2 and with exact lag states (the
+``tyre_relaxation_lag`` effect), from 5 km/h (or just above the model's minimum speed)
+to 120 km/h, on a 0.5 km/h and a 5 km/h grid.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -66,10 +72,30 @@ def bicycleparameters_time(v):
     return best_of(run, 3), ""
 
 
+def critical_speed_table() -> None:
+    from ttw_core.effects import get_effect
+
+    print(f"{'preset':10s} {'tyre lag':12s} {'grid km/h':>9s}  critical speeds [km/h]")
+    for preset in ("ttw_ct15", "ttw_ct29", "ttw_ct46"):
+        p = get_preset(preset)
+        for lag in ("quasi-static", "exact states"):
+            effects = [get_effect("tyre_relaxation_lag")()] if lag == "exact states" else []
+            model = build_model(p.model, p.params, effects=effects)
+            lo = max(5.0, 1.05 * model.min_speed_mps() * 3.6)
+            for step in (0.5, 5.0):
+                sweep = eigen_sweep(model, np.arange(lo, 120.0 + 1e-9, step) / 3.6)
+                crit = ", ".join(f"{c.label} {c.speed_mps * 3.6:.3f} ({c.direction}, {c.frequency_hz:.3f} Hz)"
+                                 for c in sweep.critical_speeds) or "none"
+                print(f"{preset:10s} {lag:12s} {step:9.1f}  from {lo:.2f}: {crit}")
+
+
 def main() -> None:
+    if "--critical-speeds" in sys.argv[1:]:
+        critical_speed_table()
+        return
     rows = []
     cases = {
-        "sharp71_equivalent (ttw_ct29), 10-120 km/h": ("ttw_ct29", np.linspace(10, 120, N_SPEEDS) / 3.6),
+        "sharp71_equivalent (ttw_ct29), 15-120 km/h": ("ttw_ct29", np.linspace(15, 120, N_SPEEDS) / 3.6),
         "whipple_benchmark, 0.5-10 m/s": ("meijaard2007_benchmark", np.linspace(0.5, 10.0, N_SPEEDS)),
     }
     for title, (preset, v) in cases.items():

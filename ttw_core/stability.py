@@ -9,21 +9,34 @@ Fig. 16 'decay rate' axis), ``frequency_hz = |omega| / 2 pi``, damping ratio
 
 Algorithm
 ---------
-1. All state matrices of the grid are built at once and decomposed by one
-   batched LAPACK call (``numpy.linalg.eig`` on an (s, n, n) stack).
+1. Internal grid: the user's speeds, the model's label reference speeds and, where the
+   user's grid is coarser than ``TRACKING_MAX_STEP_MPS`` (0.25 m/s), multiples of that
+   step. All state matrices are built at once and decomposed by one batched LAPACK call
+   (``numpy.linalg.eig`` on an (s, n, n) stack).
 2. Tracking: eigenvectors (unit 2-norm) of neighbouring speeds are matched by
    maximising ``|u_i^H w_j| - |lambda_i - lambda_j| / scale`` (a linear sum
    assignment; vectorised, with the Hungarian solve only where the greedy match
-   is not a permutation). Degenerate clusters (e.g. the two zero eigenvalues of
-   the free lateral position and heading) are rotated onto the previous speed's
-   vectors first. Tracking follows eigenvector continuity, not frequency order,
-   so modes that cross in frequency keep their identity, and a complex pair
-   that splits into two real roots stays one mode.
-3. Modes: branches are paired into conjugate pairs (a *mode*); a branch never
-   complex is a mode by itself. The representative eigenvalue per speed is the
-   one with Im > 0, or, where the pair is split into two real roots, the larger
-   real root (the other is ``partner``).
-4. Labels (rule, applied to shape features averaged over a fixed reference
+   is not a permutation). A step is bisected (up to ``TRACKING_MAX_REFINE`` levels,
+   locally) where the match is doubtful: low eigenvector similarity, a root matched
+   far beyond its nearest neighbour, or a match that breaks the conjugate structure
+   in a way no split does (a pair member turning real while its conjugate stays
+   complex). Degenerate clusters (e.g. the two zero eigenvalues of the free lateral
+   position and heading) are rotated onto the previous speed's vectors first.
+   Tracking follows eigenvector continuity, not frequency order, so modes that cross
+   in frequency keep their identity.
+3. Splits: where a conjugate pair becomes two real roots (or the reverse) neither
+   similarity nor distance can tell the members apart, so the choice is fixed by the
+   roots alone: the member with Im > 0 continues into the larger real root.
+4. Modes: branches are paired into conjugate pairs (a *mode*), the partner of a
+   branch being the one it is conjugate with at the most label reference speeds (so
+   the pairing does not depend on the user's grid); a branch never complex there is a
+   mode by itself. Each root belongs to exactly one mode at every speed. The
+   representative per speed is the member with Im > 0 of the mode's own pair, the
+   larger of two real roots, and otherwise (one member paired with a root of another
+   mode, e.g. the TTW's capsize and weave at low speed) the member that continues the
+   neighbouring speeds' representative: two labels then hold the two members of one
+   pair, and one of them is shown in the lower half plane.
+5. Labels (rule, applied to shape features averaged over a fixed reference
    grid of the model, ``LABEL_REFERENCE_SPEEDS_MPS``, tracked together with
    the user's grid so that labels do not depend on the grid asked for: over
    the reference speeds where the mode is oscillatory, or all of them for real modes; the "share" of a
@@ -43,20 +56,23 @@ Algorithm
    * anything else: named after its dominant coordinate or added state,
      e.g. ``front_slip_lagged``, with ``_2`` ... suffixes to keep names unique.
 
-5. Critical speeds: every sign change of a mode's representative real part
-   between grid points is refined by TOMS 748 (bracketing, like Brent's) on the real part of the
-   eigenvalue nearest to the interpolated one (tolerance 1e-11 m/s).
+6. Critical speeds: every sign change of the real part of any tracked root (not only
+   of the representatives: where a pair splits, the root that crosses is often the
+   smaller real root) in [first, last user speed], refined by batched multisection and
+   regula falsi on the real part of the followed root (1e-11 m/s); where that fails,
+   bisection on the number of unstable roots. A crossing of a pair held by two modes
+   is reported once for each.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 import scipy.optimize
 
-from .models.base import Model
+from .models.base import Model, ModeFeatures
 
 #: Relative size below which an eigenvalue counts as zero (scaled by the largest |lambda|).
 ZERO_EIGENVALUE_RTOL = 1e-9
@@ -71,8 +87,13 @@ class Mode:
     Attributes
     ----------
     label : mode name (see module docstring).
-    eigenvalues : (s,) complex, representative root per speed [1/s].
-    partner : (s,) complex conjugate / second real root, or None for a real mode.
+    eigenvalues : (s,) complex, representative root per speed [1/s]: the member with
+        Im > 0 of the mode's own pair, else the larger of its two real roots; where one
+        member is paired with another mode's root, the member that continues the
+        trajectory (then possibly Im < 0; its conjugate is held by the other mode).
+        Continuous in speed; no two modes hold the same root.
+    partner : (s,) the mode's other root (the conjugate, or the second real root where
+        the pair has split), or None for a one-root mode.
     shapes : (s, n) complex eigenvector of the representative root, normalised
         (steer component = 1 where it is not negligible, else the largest component = 1).
     """
@@ -107,10 +128,11 @@ class Mode:
 
 @dataclass(frozen=True)
 class CriticalSpeed:
-    """A zero crossing of a mode's real part.
+    """A zero crossing of the real part of a root held by the mode ``label``.
 
-    ``direction`` is 'destabilising' when the real part goes from negative to
-    positive with increasing speed, else 'stabilising'.
+    ``speed_mps`` [m/s]; ``frequency_hz`` = |Im lambda| / 2 pi at the crossing (0 for a
+    real root); ``direction`` is 'destabilising' when the real part goes from negative
+    to positive with increasing speed, else 'stabilising'.
     """
 
     label: str
@@ -142,7 +164,8 @@ class EigenSweep:
     eigenvalues : (s, n) tracked branches [1/s] (column j is one branch).
     eigenvectors : (s, n, n) unit eigenvectors, ``eigenvectors[k, :, j]`` for branch j.
     modes : the labelled modes (conjugate pairs merged).
-    critical_speeds : zero crossings of the modes' real parts, by speed.
+    critical_speeds : zero crossings of the real part of every root (either member of a
+        pair, a real root, or a root just after a split), by speed.
     quasi_static_trusted : (s,) bool, False where the model's quasi-static
         tyre-lag expansion is outside its validity (lag parameter > 0.5).
     lag_parameter : (s,) max over modes of ``|lambda| sigma / V`` (NaN if the model has none).
@@ -266,26 +289,59 @@ def _track(lam: np.ndarray, vecs: np.ndarray, sim: np.ndarray | None = None) -> 
     return lam[idx, order], np.take_along_axis(vecs, order[:, None, :], axis=2)
 
 
+def _canonical_splits(lam: np.ndarray, vecs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fix which root continues which member of a pair at a complex-to-real split.
+
+    Where a conjugate pair becomes two real roots (or two real roots meet and become a
+    pair) between two grid speeds, neither eigenvector similarity nor distance can tell
+    the members apart: for a real vector u, ``|w^H u| = |conj(w)^H u|`` and for a real root
+    r, ``|z - r| = |conj(z) - r|``, so the tracker's choice is arbitrary and may change with
+    the grid. This rule depends on the roots only: the member with Im > 0 continues into the
+    larger real root (both directions). The tails of the two branches are swapped from the
+    speed after the split where the tracker chose the other way.
+    """
+    lam, vecs = lam.copy(), vecs.copy()
+    real = np.abs(lam.imag) <= _real_tol(lam)
+    s, n = lam.shape
+    for k in np.flatnonzero(np.any(real[:-1] != real[1:], axis=1)):
+        for side, other in ((k, k + 1), (k + 1, k)):        # exit split, entry split
+            for j in np.flatnonzero(~real[side] & (lam[side].imag > 0) & real[other]):
+                d = np.abs(lam[side] - np.conj(lam[side, j]))
+                d[j] = np.inf
+                i = int(np.argmin(d))
+                if not (real[other, i] and d[i] <= 1e-6 * abs(lam[side, j]) + 1e-9):
+                    continue
+                if lam[other, j].real >= lam[other, i].real:
+                    continue
+                cols = [j, i]
+                lam[k + 1:, cols] = lam[k + 1:, cols[::-1]]
+                vecs[k + 1:, :, cols] = vecs[k + 1:, :, cols[::-1]]
+                real[k + 1:, cols] = real[k + 1:, cols[::-1]]
+    return lam, vecs
+
+
 # -- pairing and labels -------------------------------------------------------------
 
-def _pair_branches(lam: np.ndarray) -> list[tuple[int, int | None]]:
+def _pair_branches(lam: np.ndarray, rows: np.ndarray | None = None) -> list[tuple[int, int | None]]:
     """Pair branches that are complex conjugates of each other at the most speeds.
 
-    A branch can be the conjugate of different branches in different speed
-    ranges (a pair splits into two real roots which re-combine with other
-    partners, e.g. capsize and weave of the TTW below 20 km/h); the partner is
+    Counted over ``rows`` (the model's fixed label reference speeds) so that the pairing
+    does not depend on the grid asked for. A branch can be the conjugate of different
+    branches in different speed ranges (a pair splits into two real roots which re-combine
+    with other partners, e.g. capsize and weave of the TTW below 20 km/h); the partner is
     the branch it is conjugate with most often.
     """
-    s, n = lam.shape
-    tol = np.maximum(1e-6 * np.abs(lam), 1e-9)
-    cplx = np.abs(lam.imag) > _real_tol(lam)
-    conj_match = (np.abs(lam[:, None, :] - lam[:, :, None].conj()) < tol[:, :, None]) & cplx[:, :, None]
+    sel = lam if rows is None else lam[rows]
+    s, n = sel.shape
+    tol = np.maximum(1e-6 * np.abs(sel), 1e-9)
+    cplx = np.abs(sel.imag) > _real_tol(sel)
+    conj_match = (np.abs(sel[:, None, :] - sel[:, :, None].conj()) < tol[:, :, None]) & cplx[:, :, None]
     counts = conj_match.sum(axis=0).astype(float)          # counts[j, i]
     np.fill_diagonal(counts, 0)
     counts = np.minimum(counts, counts.T)
     pairs: list[tuple[int, int | None]] = []
     free = set(range(n))
-    for flat in np.argsort(-counts, axis=None):
+    for flat in np.argsort(-counts, axis=None, kind="stable"):
         j, i = divmod(int(flat), n)
         if counts[j, i] <= 0:
             break
@@ -294,6 +350,42 @@ def _pair_branches(lam: np.ndarray) -> list[tuple[int, int | None]]:
             pairs.append((j, i))
     pairs.extend((j, None) for j in sorted(free))
     return sorted(pairs)
+
+
+def _representative_member(lam_j: np.ndarray, lam_i: np.ndarray) -> np.ndarray:
+    """(s,) bool, True where branch j (else i) represents a two-branch mode.
+
+    * the two are a conjugate pair: the member with Im > 0;
+    * both real: the larger (continuous where a pair splits: both equal there);
+    * otherwise one of them is paired with a root of another mode, which holds the
+      conjugate: the member is kept from the neighbouring speeds (the branch the
+      representative continues on), so that two labels never hold one root and the
+      representative never jumps; it may then lie in the lower half plane.
+    """
+    rj, ri = np.abs(lam_j.imag) <= _real_tol(lam_j), np.abs(lam_i.imag) <= _real_tol(lam_i)
+    mutual = ~rj & ~ri & (np.abs(lam_j - lam_i.conj()) <= np.maximum(1e-6 * np.abs(lam_j), 1e-9))
+    choice = np.full(lam_j.shape, -1)
+    choice[mutual] = np.where(lam_j.imag[mutual] > 0, 0, 1)
+    both = rj & ri
+    choice[both] = np.where(lam_j.real[both] >= lam_i.real[both], 0, 1)
+    und = choice < 0
+    if und.all():
+        return np.ones(lam_j.shape, bool)
+    if und.any():
+        s = lam_j.size
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], und.astype(int), [0]])))
+        members = np.stack([lam_j, lam_i])
+        for a, b in zip(edges[::2], edges[1::2]):             # run [a, b) undecided
+            left = int(choice[a - 1]) if a > 0 else None
+            right = int(choice[b]) if b < s else None
+            if left is None or right is None or left == right:
+                pick = right if left is None else left
+            else:   # continuing either side jumps at the other end: take the smaller jump
+                jump_l = abs(members[left, b - 1] - members[right, b])
+                jump_r = abs(members[right, a] - members[left, a - 1])
+                pick = left if jump_l <= jump_r else right
+            choice[a:b] = pick
+    return choice == 0
 
 
 def _normalise_shapes(vecs: np.ndarray, steer_index: int) -> np.ndarray:
@@ -343,20 +435,29 @@ def _label_modes(model: Model, speeds: np.ndarray, raw_modes: list[dict]) -> lis
             "steer": sh[steer], "roll": sh[roll] + 0.0, "yaw": 0.0 if yaw is None else sh[yaw],
             "dominant": coord_names[int(np.argmax(sh))],
             "abs_top": float(abs(lam[-1])),
+            "shares": dict(zip(coord_names, (float(x) for x in sh))),
         })
-    labels: list[str | None] = [None] * len(raw_modes)
+    # The model's own labels first (Model.label_modes); the generic rule labels the rest.
+    features = [ModeFeatures(eigenvalues=m["lam"].copy(), speeds_mps=np.asarray(speeds, dtype=float).copy(),
+                             oscillatory=f["osc"], oscillatory_at_top=f["osc_at_top"], zero=f["zero"],
+                             shares=f["shares"]) for m, f in zip(raw_modes, feats)]
+    own = model.label_modes(features)
+    labels: list[str | None] = list(own) if own is not None else [None] * len(raw_modes)
+    if len(labels) != len(raw_modes):
+        raise ValueError(f"{model.name}.label_modes returned {len(labels)} labels for {len(raw_modes)} modes")
+    taken = {lab for lab in labels if lab is not None}
     for i, f in enumerate(feats):
-        if f["zero"]:
+        if f["zero"] and labels[i] is None:
             labels[i] = f"neutral_{f['dominant']}"
     osc = [i for i, f in enumerate(feats) if labels[i] is None and f["osc"]]
     base_dofs = set(model.dof_names)
     # Only modes dominated by the base coordinates compete for weave/wobble.
     osc_base = [i for i in osc if feats[i]["dominant"] in base_dofs]
-    if len(osc_base) >= 2:
+    if len(osc_base) >= 2 and "wobble" not in taken:
         wob = max(osc_base, key=lambda i: feats[i]["steer"])
         if feats[wob]["steer"] > feats[wob]["roll"]:
             labels[wob] = "wobble"
-    if osc_base:
+    if osc_base and "weave" not in taken:
         rest = [i for i in osc_base if labels[i] is None]
         if rest:
             wea = max(rest, key=lambda i: feats[i]["roll"] + feats[i]["yaw"])
@@ -364,10 +465,10 @@ def _label_modes(model: Model, speeds: np.ndarray, raw_modes: list[dict]) -> lis
     real_top = [i for i, f in enumerate(feats) if labels[i] is None and not f["osc_at_top"]
                 and feats[i]["dominant"] in base_dofs]
     cands = [i for i in real_top if feats[i]["roll"] > feats[i]["steer"]]
-    if cands:
+    if cands and "capsize" not in taken:
         labels[min(cands, key=lambda i: feats[i]["abs_top"])] = "capsize"
     rest = [i for i in real_top if labels[i] is None and feats[i]["steer"] >= feats[i]["roll"]]
-    if rest:
+    if rest and "castor" not in taken:
         labels[max(rest, key=lambda i: feats[i]["steer"])] = "castor"
     used: dict[str, int] = {}
     out = []
@@ -385,113 +486,149 @@ def _label_modes(model: Model, speeds: np.ndarray, raw_modes: list[dict]) -> lis
 
 # -- critical speeds ------------------------------------------------------------------
 
-def _unit(x: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(x)
-    return x / n if n > 0 else x
+def _non_structural(ev: np.ndarray) -> np.ndarray:
+    """Mask of the roots that are not structurally zero (free lateral position, heading)."""
+    return np.abs(ev) > ZERO_EIGENVALUE_RTOL * max(float(np.max(np.abs(ev), initial=0.0)), 1.0)
 
 
-def _structural_zero_penalty(ev: np.ndarray) -> np.ndarray:
-    """Keep exactly-zero roots (free lateral position, heading) out of the root search."""
-    return np.where(np.abs(ev) < 1e-12, np.inf, 0.0)
+def _unstable_count(model: Model, v: float) -> int:
+    """Number of roots with a positive real part at speed ``v`` (structural zeros left out)."""
+    A, _ = model.state_matrices([v])
+    ev = np.linalg.eigvals(A[0])
+    return int(np.sum((ev.real > 0) & _non_structural(ev)))
 
 
-def _pair_on_subgrid(model: Model, anchor_v: float, anchor_lams: Sequence[complex], v0: float, v1: float,
-                     n_sub: int = 17):
-    """Re-track a mode on a fine grid in [v0, v1], starting from an anchor speed.
+#: Root finding of critical speeds: levels of multisection, points per level.
+CROSSING_LEVELS, CROSSING_POINTS = 5, 8
 
-    ``anchor_lams`` are the mode's member roots at ``anchor_v`` (<= v0), where the
-    sweep's tracking identified them. Returns the sub-grid (without the anchor),
-    the representative roots (s,) and their unit eigenvectors (s, n).
+
+def _bisect_count(model: Model, va: float, vb: float) -> tuple[float, complex] | None:
+    """Speed in [va, vb] where the number of unstable roots changes (no tracking), or None."""
+    na, nb = _unstable_count(model, va), _unstable_count(model, vb)
+    if na == nb:
+        return None
+    lo, hi = va, vb
+    while hi - lo > 1e-11:
+        mid = 0.5 * (lo + hi)
+        if _unstable_count(model, mid) == na:
+            lo = mid
+        else:
+            hi = mid
+    vc = 0.5 * (lo + hi)
+    A, _ = model.state_matrices([vc])
+    ev = np.linalg.eigvals(A[0])
+    ev = ev[_non_structural(ev)]
+    return float(vc), complex(ev[int(np.argmin(np.abs(ev.real)))])
+
+
+def _refine_crossings(model: Model, va: np.ndarray, vb: np.ndarray, la: np.ndarray, lb: np.ndarray,
+                      ua: np.ndarray, ub: np.ndarray) -> list[tuple[float, complex] | None]:
+    """Speeds where tracked roots cross Re = 0, one per bracket [va[i], vb[i]].
+
+    The root is followed inside each bracket by its predicted position (linear in V between
+    the bracket's ends, compared modulo conjugation, so that a pair and the real roots it
+    splits into are told apart) and by eigenvector similarity to the ends (which keeps the
+    structural zero roots out). All brackets are solved together: ``CROSSING_LEVELS``
+    levels of ``CROSSING_POINTS``-section (one batched eig per level) narrow each bracket by
+    9**5, then regula falsi ends at ~1e-11 m/s. A bracket whose followed root loses its
+    sign change, or ends away from Re = 0, falls back to bisection on the number of
+    unstable roots. Entries are (speed [m/s], root at that speed) or None.
     """
-    grid = np.concatenate([[anchor_v], np.linspace(v0, v1, n_sub)]) if anchor_v < v0 else np.linspace(v0, v1, n_sub)
-    lam, vecs = _tracked_eig(model, grid)
-    cols: list[int] = []
-    for z in anchor_lams:
-        d = np.abs(lam[0] - z)
-        d[cols] = np.inf
-        cols.append(int(np.argmin(d)))
-    off = 1 if anchor_v < v0 else 0
-    cand = lam[off:, cols]
-    score = np.where(np.abs(cand.imag) > _real_tol(cand), np.inf, cand.real)
-    pick = np.argmax(score, axis=1)
-    rows = np.arange(cand.shape[0])
-    rep = cand[rows, pick]
-    flip = rep.imag < 0
-    rep = np.where(flip, rep.conj(), rep)
-    vec = _normalise_columns(vecs[off:])[rows, :, np.array(cols)[pick]]
-    vec = np.where(flip[:, None], vec.conj(), vec)
-    return grid[off:], rep, vec
+    va, vb, la, lb = (np.array(x, dtype=t) for x, t in ((va, float), (vb, float), (la, complex), (lb, complex)))
+    ua, ub = np.array(ua), np.array(ub)
+    nb, n = ua.shape
+    ok = np.ones(nb, bool)
+    m = CROSSING_POINTS
+
+    def select(speeds, la, lb, va, vb, ua, ub):            # speeds (nb, k)
+        A, _ = model.state_matrices(speeds.ravel())
+        ev, W = np.linalg.eig(A)
+        k = speeds.shape[1]
+        ev = ev.reshape(nb, k, n)
+        W = _normalise_columns(W).reshape(nb, k, n, n)
+        t = (speeds - va[:, None]) / (vb - va)[:, None]
+        guess = la[:, None] + t * (lb - la)[:, None]
+        span = np.abs(lb - la) + 1e-9 * np.maximum(np.maximum(np.abs(la), np.abs(lb)), 1.0)
+        dist = (np.abs(ev.real - guess.real[..., None]) + np.abs(np.abs(ev.imag) - np.abs(guess.imag)[..., None]))
+        dist = dist / span[:, None, None]
+        u = np.where((t < 0.5)[..., None], ua[:, None, :], ub[:, None, :])           # (nb, k, n)
+        sim = np.maximum(np.abs(np.einsum("bkij,bki->bkj", W.conj(), u)),
+                         np.abs(np.einsum("bkij,bki->bkj", W, u)))
+        pick = np.argmax(sim - dist, axis=2)
+        z = np.take_along_axis(ev, pick[..., None], axis=2)[..., 0]
+        w = np.take_along_axis(W, pick[:, :, None, None], axis=3)[..., 0]
+        return z, w
+
+    frac = np.arange(1, m + 1) / (m + 1)
+    rows = np.arange(nb)
+    for _ in range(CROSSING_LEVELS):
+        pts = va[:, None] + (vb - va)[:, None] * frac[None, :]
+        z, w = select(pts, la, lb, va, vb, ua, ub)
+        nodes = np.concatenate([va[:, None], pts, vb[:, None]], axis=1)
+        vals = np.concatenate([la[:, None], z, lb[:, None]], axis=1)
+        vecs = np.concatenate([ua[:, None], w, ub[:, None]], axis=1)
+        pos = vals.real > 0
+        change = pos[:, :-1] != pos[:, 1:]
+        ok &= change.any(axis=1)
+        i = np.argmax(change, axis=1)
+        va, vb = nodes[rows, i], nodes[rows, i + 1]
+        la, lb = vals[rows, i], vals[rows, i + 1]
+        ua, ub = vecs[rows, i], vecs[rows, i + 1]
+    fa, fb = la.real, lb.real
+    denom = np.where(fb != fa, fb - fa, 1.0)
+    vc = np.clip(va - fa * (vb - va) / denom, va, vb)
+    zc, _ = select(vc[:, None], la, lb, va, vb, ua, ub)
+    zc = zc[:, 0]
+    ok &= np.abs(zc.real) <= 1e-6 * (1.0 + np.abs(la) + np.abs(lb))
+    out: list[tuple[float, complex] | None] = []
+    for b in range(nb):
+        out.append((float(vc[b]), complex(zc[b])) if ok[b] else None)
+    return out
 
 
-def _critical_speeds(model: Model, speeds: np.ndarray, branches: np.ndarray,
-                     modes: Sequence[Mode]) -> list[CriticalSpeed]:
-    """Zero crossings of each mode's representative real part, refined to ~1e-11 m/s.
+def _critical_speeds(model: Model, grid: np.ndarray, lam: np.ndarray, vecs: np.ndarray,
+                     modes: Sequence[tuple[str, tuple[int, ...]]], lo: float, hi: float) -> list[CriticalSpeed]:
+    """Every sign change of a root's real part in [lo, hi], refined to ~1e-11 m/s.
 
-    Each bracket of the user grid is re-tracked on finer grids (two levels of 17
-    points, anchored at the previous grid speed where the sweep identified the
-    mode's roots) so that the root belongs to the same mode even where roots
-    split or coalesce inside the bracket; TOMS 748 root bracketing then solves
-    ``Re(lambda(V)) = 0`` for the root whose eigenvector matches the mode's (so
-    that the structurally zero roots of free lateral position and heading are
-    never mistaken for it).
+    Works on the tracked *branches* (single roots) of the internal grid, not on the modes'
+    representatives: a crossing is found whether it is one branch of a pair, a real root, or a
+    root that crosses just after a complex pair split into two real roots. Each mode holding a
+    crossing root reports it once (a pair crossing is one critical speed; a pair whose two
+    members belong to two modes gives one critical speed for each).
     """
-    out = []
-    for mode in modes:
-        if mode.label.startswith("neutral_"):
+    inside = np.flatnonzero((grid >= lo) & (grid <= hi))
+    if inside.size < 2:
+        return []
+    g, L, U = grid[inside], lam[inside], vecs[inside]
+    cands: list[tuple[str, int, int]] = []
+    for label, branches in modes:
+        if label.startswith("neutral_"):
             continue
-        re = mode.eigenvalues.real
-        sgn = np.sign(re)
-        for k in np.flatnonzero(sgn[:-1] * sgn[1:] < 0):
-            a = max(int(k) - 1, 0)
-            anchor_v = float(speeds[a])
-            anchor = [complex(branches[a, j]) for j in mode.branches]
-            v0, v1 = float(speeds[k]), float(speeds[k + 1])
-            found = True
-            kind_changes = (mode.oscillatory[k] != mode.oscillatory[k + 1])
-            # A clean bracket (same kind of root at both ends, shape continuous) needs no re-tracking.
-            clean = (not kind_changes) and abs(np.vdot(_unit(mode.shapes[k]), _unit(mode.shapes[k + 1]))) > 0.98
-            if clean:
-                l0, l1 = complex(mode.eigenvalues[k]), complex(mode.eigenvalues[k + 1])
-                u0 = None
-            for _level in range(0 if clean else 2):
-                sub, rep, vec = _pair_on_subgrid(model, anchor_v, anchor, v0, v1)
-                cross = np.flatnonzero(np.sign(rep.real[:-1]) * np.sign(rep.real[1:]) < 0)
-                if cross.size == 0:
-                    found = False
-                    break
-                i = int(cross[0])
-                anchor_v, anchor = float(sub[i]), [complex(rep[i])]
-                v0, v1, l0, l1, u0 = float(sub[i]), float(sub[i + 1]), complex(rep[i]), complex(rep[i + 1]), vec[i]
-                anchor_v = v0
-                # the second level follows the representative root only
-                anchor = [l0] if abs(l0.imag) <= _real_tol(np.array([l0]))[0] else [l0, l0.conjugate()]
-            if not found:
+        done: set[tuple[int, complex]] = set()
+        for j in branches:
+            pos = L[:, j].real > 0
+            for k in np.flatnonzero(pos[:-1] != pos[1:]):
+                # the conjugate branch of a pair crosses in the same bracket: solve once
+                key = (int(k), complex(L[k, j].real, abs(L[k, j].imag)))
+                if key not in done:
+                    done.add(key)
+                    cands.append((label, int(k), int(j)))
+    if not cands:
+        return []
+    ks = np.array([c[1] for c in cands]); js = np.array([c[2] for c in cands])
+    sols = _refine_crossings(model, g[ks], g[ks + 1], L[ks, js], L[ks + 1, js], U[ks, :, js], U[ks + 1, :, js])
+    out: list[CriticalSpeed] = []
+    for (label, k, j), sol in zip(cands, sols):
+        if sol is None:
+            sol = _bisect_count(model, float(g[k]), float(g[k + 1]))
+            if sol is None:
                 continue
-
-            def nearest(v: float, v0=v0, v1=v1, l0=l0, l1=l1, u0=u0) -> complex:
-                A, _ = model.state_matrices([v])
-                if u0 is None:
-                    ev, W = np.linalg.eigvals(A[0]), None
-                else:
-                    ev, W = np.linalg.eig(A[0])
-                t = (v - v0) / (v1 - v0)
-                guess = l0 + t * (l1 - l0)
-                dist = (np.abs(ev.real - guess.real) + np.abs(np.abs(ev.imag) - abs(guess.imag))) / (abs(l1 - l0) + 1e-12)
-                if u0 is None:
-                    return ev[int(np.argmin(dist + _structural_zero_penalty(ev)))]
-                W = _normalise_columns(W)
-                sim = np.maximum(np.abs(W.conj().T @ u0), np.abs(W.T @ u0))
-                return ev[int(np.argmax(sim - 0.1 * dist))]
-
-            try:
-                vc = scipy.optimize.toms748(lambda v: nearest(v).real, v0, v1, xtol=1e-11,
-                                            rtol=4 * np.finfo(float).eps)
-            except ValueError:
-                continue
-            lam_c = nearest(vc)
-            out.append(CriticalSpeed(mode.label, float(vc), float(abs(lam_c.imag) / (2 * np.pi)),
-                                     "destabilising" if re[k] < 0 else "stabilising"))
-    return sorted(out, key=lambda c: c.speed_mps)
+        vc, lam_c = sol
+        if any(c.label == label and abs(c.speed_mps - vc) < 1e-7 for c in out):
+            continue
+        out.append(CriticalSpeed(label, vc, float(abs(lam_c.imag) / (2 * np.pi)),
+                                 "destabilising" if L[k + 1, j].real > 0 else "stabilising"))
+    return sorted(out, key=lambda c: (c.speed_mps, c.label))
 
 
 # -- adaptive grid for tracking ------------------------------------------------------
@@ -500,36 +637,120 @@ def _critical_speeds(model: Model, speeds: np.ndarray, branches: np.ndarray,
 TRACKING_MIN_SIMILARITY = 0.8
 #: Maximum number of bisection levels added between two user speeds.
 TRACKING_MAX_REFINE = 5
+#: Largest step [m/s] of the internal grid: coarser user grids are filled with multiples of
+#: it, so that tracking, splits and sign changes are resolved the same way on any grid.
+TRACKING_MAX_STEP_MPS = 0.25
 
 
+def _fill_gaps(v: np.ndarray, step: float = TRACKING_MAX_STEP_MPS) -> np.ndarray:
+    """Multiples of ``step`` inside the intervals of ``v`` longer than ``step`` (not within step/4 of a point)."""
+    if v.size < 2:
+        return v
+    lat = np.arange(np.ceil(v[0] / step), np.floor(v[-1] / step) + 1) * step
+    if lat.size == 0:
+        return v
+    idx = np.clip(np.searchsorted(v, lat), 1, v.size - 1)
+    near = np.minimum(np.abs(lat - v[idx - 1]), np.abs(v[idx] - lat))
+    return np.union1d(v, lat[near > 0.25 * step])
 
-def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Batched eig on the grid, refined by bisection where neighbours match poorly.
 
-    The refinement points only serve the tracking; the result is returned on the
-    user's grid.
+def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray) -> np.ndarray:
+    """(m,) bool: steps (l0[k] -> l1[k], eigenvector similarity ``sim[k]``) whose match cannot be trusted.
+
+    A step is doubtful when (a) some root has no neighbour with eigenvector similarity
+    above ``TRACKING_MIN_SIMILARITY``; (b) a root is matched to a root more than three
+    times farther than its nearest one at the next speed (roots passing close to each
+    other); or (c) the best match breaks the conjugate structure in a way no split does
+    (a pair member turns real while its conjugate stays complex, or a pair forms from
+    roots that were not both real).
+    """
+    m, n = l0.shape
+    bad = sim.max(axis=2).min(axis=1) < TRACKING_MIN_SIMILARITY
+    if m == 0:
+        return bad
+    dist = np.abs(l0[:, :, None] - l1[:, None, :])                              # (m, n, n)
+    scale = np.maximum(np.max(np.abs(l1), axis=1), 1.0)
+    perm = np.argmax(sim - dist / scale[:, None, None], axis=2)                 # (m, n) greedy match
+    rows = np.arange(m)[:, None]
+    step = dist[rows, np.arange(n)[None, :], perm]
+    bad |= np.any(step > 3 * dist.min(axis=2) + 1e-7 * scale[:, None], axis=1)
+    r0, r1all = np.abs(l0.imag) <= _real_tol(l0), np.abs(l1.imag) <= _real_tol(l1)
+    kind = np.flatnonzero(np.any(r0 != np.take_along_axis(r1all, perm, axis=1), axis=1))
+    for k in kind:                      # (c), only where roots change kind (few steps)
+        p, a, b = perm[k], l0[k], l1[k]
+        if np.unique(p).size < n:
+            bad[k] = True
+            continue
+        inv = np.argsort(p)
+        ra, rb = r0[k], r1all[k]
+
+        def conj_index(z, real):
+            d = np.abs(z[:, None] - z[None, :].conj())
+            np.fill_diagonal(d, np.inf)
+            return np.where(real, -1, np.argmin(d, axis=1))
+        ca, cb = conj_index(a, ra), conj_index(b, rb)
+        for i in range(n):
+            j = p[i]
+            if not ra[i]:               # complex before: conjugate follows, or both turn real
+                q = p[ca[i]]
+                if not ((not rb[j] and cb[j] == q) or (rb[j] and rb[q])):
+                    bad[k] = True
+                    break
+            elif not rb[j] and not ra[inv[cb[j]]]:   # a new pair from a real and a complex root
+                bad[k] = True
+                break
+    return bad
+
+
+def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Batched eig on the grid, refined by bisection where neighbours match poorly, tracked.
+
+    Returns the internal grid (``v`` plus refinement points, sorted), the tracked
+    eigenvalues (g, n) and unit eigenvectors (g, n, n) on it. Refinement points are
+    only computed and checked locally, so their cost grows with the doubtful steps only.
     """
     A, _ = model.state_matrices(v)
     lam, vecs = np.linalg.eig(A)
     vecs = _normalise_columns(vecs)
-    grid, is_user = v.copy(), np.ones(v.size, bool)
-    sim = _similarity(vecs) if grid.size > 1 else None
+    grid = v.copy()
+    if grid.size < 2:
+        return grid, lam, vecs
+    sim = _similarity(vecs)
+    bad = np.flatnonzero(_doubtful_pairs(lam[:-1], lam[1:], sim))
+    va, vb = grid[bad], grid[bad + 1]
+    la, lb, ua, ub = lam[bad], lam[bad + 1], vecs[bad], vecs[bad + 1]
+    new_v, new_l, new_u = [], [], []
     for _ in range(TRACKING_MAX_REFINE):
-        if grid.size < 2:
+        if va.size == 0:
             break
-        bad = np.flatnonzero(sim.max(axis=2).min(axis=1) < TRACKING_MIN_SIMILARITY)
-        if bad.size == 0:
-            break
-        mids = 0.5 * (grid[bad] + grid[bad + 1])
+        mids = 0.5 * (va + vb)
         Am, _ = model.state_matrices(mids)
-        lm, vm = np.linalg.eig(Am)
-        grid = np.concatenate([grid, mids]); is_user = np.concatenate([is_user, np.zeros(mids.size, bool)])
-        lam = np.concatenate([lam, lm]); vecs = np.concatenate([vecs, _normalise_columns(vm)])
+        lm, um = np.linalg.eig(Am)
+        um = _normalise_columns(um)
+        new_v.append(mids); new_l.append(lm); new_u.append(um)
+        l0, l1 = np.concatenate([la, lm]), np.concatenate([lm, lb])
+        u0, u1 = np.concatenate([ua, um]), np.concatenate([um, ub])
+        s01 = np.abs(np.matmul(np.conj(np.swapaxes(u0, 1, 2)), u1))
+        keep = np.flatnonzero(_doubtful_pairs(l0, l1, s01))
+        v0, v1 = np.concatenate([va, mids]), np.concatenate([mids, vb])
+        va, vb, la, lb, ua, ub = v0[keep], v1[keep], l0[keep], l1[keep], u0[keep], u1[keep]
+    if new_v:
+        n_old = grid.size
+        grid = np.concatenate([grid] + new_v)
+        lam = np.concatenate([lam] + new_l); vecs = np.concatenate([vecs] + new_u)
         o = np.argsort(grid, kind="stable")
-        grid, is_user, lam, vecs = grid[o], is_user[o], lam[o], vecs[o]
-        sim = _similarity(vecs)
+        grid, lam, vecs = grid[o], lam[o], vecs[o]
+        # similarity of the untouched neighbours is reused; only steps next to a new point are computed
+        old = o < n_old
+        keep = old[:-1] & old[1:]
+        fresh = np.flatnonzero(~keep)
+        sim_all = np.empty((grid.size - 1,) + sim.shape[1:])
+        sim_all[keep] = sim[o[:-1][keep]]
+        sim_all[fresh] = np.abs(np.matmul(np.conj(np.swapaxes(vecs[fresh], 1, 2)), vecs[fresh + 1]))
+        sim = sim_all
     lam, vecs = _track(lam, vecs, sim)
-    return lam[is_user], vecs[is_user]
+    lam, vecs = _canonical_splits(lam, vecs)
+    return grid, lam, vecs
 
 
 # -- public API -------------------------------------------------------------------------
@@ -561,11 +782,21 @@ def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) 
     model : any registered model (with its effects).
     speeds_mps : (s,) forward speeds [m/s], strictly increasing, at least 2 for
         tracking (a single speed is allowed: no critical speeds then).
-    critical_speeds : refine zero crossings of the real parts by root finding.
+    critical_speeds : find every zero crossing of a root's real part in
+        [speeds_mps[0], speeds_mps[-1]] and refine it by root finding.
 
     Returns
     -------
     EigenSweep
+
+    Notes
+    -----
+    The sweep is computed on an internal grid: the user's speeds, the model's label
+    reference speeds and, where the user's grid is coarser than
+    ``TRACKING_MAX_STEP_MPS``, multiples of that step (plus bisection points where
+    neighbours match poorly). Results are returned on the user's grid. Critical
+    speeds therefore do not depend on the grid (within the root finder's 1e-11 m/s),
+    nor do labels.
 
     Examples
     --------
@@ -581,49 +812,38 @@ def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) 
         k = int(np.flatnonzero(np.diff(v) <= 0)[0]) + 1
         raise ValueError(f"speeds_mps must be strictly increasing (speeds_mps[{k}] = {v[k]} <= {v[k-1]})")
     ref = _reference_speeds(model)
+    grid = _fill_gaps(v)
     if ref is not None:
-        grid = np.union1d(v, ref)
-        user_idx = np.searchsorted(grid, v)
-        ref_idx = np.searchsorted(grid, ref)
-    else:
-        grid, user_idx, ref_idx = v, np.arange(v.size), np.arange(v.size)
-    lam, vecs = _tracked_eig(model, grid)
+        grid = np.union1d(grid, ref)
+    grid, lam, vecs = _tracked_eig(model, grid)
+    user_idx = np.searchsorted(grid, v)
+    ref_idx = np.searchsorted(grid, ref) if ref is not None else None
     names = model.state_names
     steer_index = names.index(model.steer_dof)
     raw = []
-    for j, jp in _pair_branches(lam):
-        lam_j, vec_j = lam[:, j], vecs[:, :, j]
+    for j, jp in _pair_branches(lam, ref_idx):
         if jp is None:
-            raw.append({"lam": lam_j, "vec": vec_j, "partner": None, "branches": (j,)})
+            raw.append({"lam": lam[:, j], "vec": vecs[:, :, j], "partner": None, "branches": (j,)})
             continue
-        lam_p, vec_p = lam[:, jp], vecs[:, :, jp]
-        # Representative: the oscillatory member (upper half plane); for two real
-        # roots the larger one. A member with Im < 0 is shown by its conjugate.
-        im_j, im_p = np.abs(lam_j.imag), np.abs(lam_p.imag)
-        take_j = np.where(np.isclose(im_j, im_p, rtol=1e-6, atol=1e-9),
-                          np.where(im_j > _real_tol(lam_j), lam_j.imag > 0, lam_j.real >= lam_p.real),
-                          im_j > im_p)
-        rep = np.where(take_j, lam_j, lam_p)
-        par = np.where(take_j, lam_p, lam_j)
-        vec = np.where(take_j[:, None], vec_j, vec_p)
-        flip = rep.imag < 0
-        rep = np.where(flip, rep.conj(), rep)
-        vec = np.where(flip[:, None], vec.conj(), vec)
-        raw.append({"lam": rep, "vec": vec, "partner": par, "branches": (j, jp)})
-    labels = _label_modes(model, grid[ref_idx], [
-        {"lam": m["lam"][ref_idx], "vec": m["vec"][ref_idx], "partner": None} for m in raw])
-    lam, vecs = lam[user_idx], vecs[user_idx]
-    for m in raw:
-        m["lam"], m["vec"] = m["lam"][user_idx], m["vec"][user_idx]
-        if m["partner"] is not None:
-            m["partner"] = m["partner"][user_idx]
+        take_j = _representative_member(lam[:, j], lam[:, jp])
+        raw.append({"lam": np.where(take_j, lam[:, j], lam[:, jp]),
+                    "partner": np.where(take_j, lam[:, jp], lam[:, j]),
+                    "vec": np.where(take_j[:, None], vecs[:, :, j], vecs[:, :, jp]), "branches": (j, jp)})
+    lab_rows = ref_idx if ref_idx is not None else user_idx
+    labels = _label_modes(model, grid[lab_rows], [
+        {"lam": m["lam"][lab_rows], "vec": m["vec"][lab_rows], "partner": None} for m in raw])
+    crit = []
+    if critical_speeds and v.size > 1:
+        crit = _critical_speeds(model, grid, lam, vecs, [(lab, m["branches"]) for lab, m in zip(labels, raw)],
+                                float(v[0]), float(v[-1]))
     modes = []
     for lab, m in zip(labels, raw):
-        shapes = _normalise_shapes(m["vec"], steer_index)
-        modes.append(Mode(lab, m["lam"], m["partner"], shapes, m["branches"]))
+        shapes = _normalise_shapes(m["vec"][user_idx], steer_index)
+        partner = None if m["partner"] is None else m["partner"][user_idx]
+        modes.append(Mode(lab, m["lam"][user_idx], partner, shapes, m["branches"]))
     order = {"weave": 0, "wobble": 1, "capsize": 2, "castor": 3}
     modes.sort(key=lambda m: (order.get(m.label, 4 + m.label.startswith("neutral_")), m.label))
-    crit = _critical_speeds(model, v, lam, modes) if (critical_speeds and v.size > 1) else []
+    lam, vecs = lam[user_idx], vecs[user_idx]
     lag = np.full(v.size, np.nan)
     trusted = np.ones(v.size, bool)
     if hasattr(model, "lag_parameter") and not model.extra_state_names:

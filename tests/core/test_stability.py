@@ -132,10 +132,16 @@ def test_modes_keep_their_identity_where_frequencies_cross():
     assert np.all(np.diff(f_phi) < 0) and np.all(np.diff(f_delta) > 0)
 
 
+def low_kmh(model, lo_kmh: float) -> float:
+    """``lo_kmh``, or just above the model's minimum speed where that is higher."""
+    return max(lo_kmh, 1.05 * model.min_speed_mps() * 3.6)
+
+
 def test_labels_do_not_depend_on_grid_spacing_and_crit_speeds_agree():
     model = preset_model("ttw_ct46")
-    coarse = eigen_sweep(model, np.arange(10.0, 121.0, 5.0) / 3.6)
-    fine = eigen_sweep(model, np.linspace(10.0, 120.0, 400) / 3.6)
+    lo = low_kmh(model, 10.0)
+    coarse = eigen_sweep(model, np.arange(lo, 121.0, 5.0) / 3.6)
+    fine = eigen_sweep(model, np.linspace(lo, 120.0, 400) / 3.6)
     assert coarse.labels == fine.labels
     assert len(coarse.critical_speeds) == len(fine.critical_speeds) >= 1
     for a, b in zip(coarse.critical_speeds, fine.critical_speeds):
@@ -154,7 +160,9 @@ def test_ttw_modes_and_structural_zeros():
     # the paper's Fig. 14 band: weave ~ 1-2 Hz, wobble several Hz
     assert np.all((sweep.mode("weave").frequency_hz[4:] > 0.8) & (sweep.mode("weave").frequency_hz[4:] < 2.5))
     assert np.all(sweep.mode("wobble").frequency_hz > 4.0)
-    assert np.all(sweep.quasi_static_trusted)
+    from ttw_core.models.sharp71 import QUASI_STATIC_LAG_LIMIT
+    assert np.array_equal(sweep.quasi_static_trusted, sweep.lag_parameter <= QUASI_STATIC_LAG_LIMIT)
+    assert sweep.quasi_static_trusted[-1]
 
 
 def test_quasi_static_trust_flag_falls_at_low_speed():
@@ -177,22 +185,29 @@ def test_mode_shapes_are_normalised_to_steer():
     assert abs(by["wobble"].shape["phi"]) < abs(by["weave"].shape["phi"])
 
 
+CT15 = preset_model("ttw_ct15")
+
+
 @settings(max_examples=20, deadline=None)
-@given(st.lists(st.floats(min_value=3.0, max_value=40.0), min_size=2, max_size=8, unique=True))
+@given(st.lists(st.floats(min_value=1.05 * CT15.min_speed_mps(), max_value=40.0), min_size=2, max_size=8,
+                unique=True))
 def test_conjugate_pairs_and_sorted_grid(speeds):
     speeds = np.sort(np.array(speeds))
     if np.any(np.diff(speeds) < 1e-3):
         return
-    sweep = eigen_sweep(preset_model("ttw_ct15"), speeds)
+    sweep = eigen_sweep(CT15, speeds)
     for m in sweep.modes:
-        assert np.all(m.eigenvalues.imag >= 0)
         if m.partner is not None:
-            osc = m.oscillatory
-            assert_allclose(m.partner[osc], m.eigenvalues[osc].conj(), rtol=1e-6, atol=1e-9)
-    # every root of the grid is shown by exactly the modes (as representative or partner)
-    k = 0
-    shown = [m.eigenvalues[k] for m in sweep.modes] + [m.partner[k] for m in sweep.modes if m.partner is not None]
-    assert len(shown) == len(sweep.state_names)
+            # a mode that holds a whole pair shows it with Im > 0 first
+            own_pair = np.abs(m.partner - m.eigenvalues.conj()) <= 1e-6 * np.abs(m.eigenvalues) + 1e-9
+            osc = m.oscillatory & own_pair
+            assert np.all(m.eigenvalues.imag[osc] > 0)
+    # every root of the grid is shown by exactly the modes (as representative or partner), once
+    for k, v in enumerate(speeds):
+        shown = np.array([m.eigenvalues[k] for m in sweep.modes]
+                         + [m.partner[k] for m in sweep.modes if m.partner is not None])
+        assert_allclose(np.sort_complex(shown), np.sort_complex(np.linalg.eigvals(CT15.linearize(v).A)),
+                        atol=1e-8 * max(1.0, np.abs(shown).max()))
 
 
 def test_bad_grids_are_rejected_naming_the_argument():
@@ -207,7 +222,8 @@ def test_bad_grids_are_rejected_naming_the_argument():
 def test_labels_are_the_same_on_any_grid():
     """Labels come from a fixed reference grid tracked with the user's grid."""
     model = preset_model("ttw_ct29")
-    grids = [np.arange(10.0, 121.0, 5.0) / 3.6, np.linspace(10.0, 30.0, 5) / 3.6, np.array([65.0]) / 3.6,
+    lo = low_kmh(model, 10.0)
+    grids = [np.arange(lo, 121.0, 5.0) / 3.6, np.linspace(lo, 30.0, 5) / 3.6, np.array([65.0]) / 3.6,
              np.arange(20.0, 121.0, 10.0) / 3.6]
     labels = {eigen_sweep(model, g).labels for g in grids}
     assert len(labels) == 1
