@@ -1,7 +1,8 @@
 # ttw REST service: builds the package (wheel, non-editable) and runs `ttw serve`.
 #   docker build -t ttw .
 #   docker run -p 8000:8000 -v ttw-data:/data ttw
-# Data (SQLite file, unless TTW_DATABASE_URL points elsewhere) lives in the /data volume.
+# Idle keep-alive is 75 s (TTW_KEEP_ALIVE_S), above common clients' 5-60 s, so reused connections
+# are never reset by the server's idle timeout. Data (SQLite file, unless TTW_DATABASE_URL points elsewhere) lives in the /data volume.
 
 FROM python:3.11-slim AS build
 WORKDIR /src
@@ -16,7 +17,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     TTW_DATA_DIR=/data \
     TTW_HOST=0.0.0.0 \
-    TTW_PORT=8000
+    TTW_PORT=8000 \
+    TTW_KEEP_ALIVE_S=75
 COPY --from=build /wheels /wheels
 RUN pip install --no-cache-dir "$(ls /wheels/ttw-*.whl)[app]" \
     && rm -rf /wheels \

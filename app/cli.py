@@ -22,6 +22,7 @@ import argparse
 import csv
 import io
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -192,7 +193,7 @@ def cmd_mode_shapes(args) -> None:
 
     request = ModeShapesRequest(**_spec(args), speed_kmh=args.speed)
     resolved = resolve_parameters(request.model, request.preset, request.parameters)
-    result = run_task(Task("mode-shapes", resolved.model, resolved.parameters_json,
+    result = run_task(Task("mode-shapes", resolved.model, resolved.model_parameters_json,
                            {"speed_kmh": float(request.speed_kmh)})).model_dump(mode="json", exclude={"cached"})
     if args.format == "json":
         return _emit(json.dumps(result, indent=1) + "\n", args.output)
@@ -228,7 +229,7 @@ def cmd_simulate(args) -> None:
               "duration_s": request.duration_s, "sample_rate_hz": request.sample_rate_hz,
               "pre_trigger_s": request.pre_trigger_s, "initial_state": None, "method": request.method,
               "hold": request.hold, "roll_limit_rad": request.roll_limit_rad, "include_states": request.include_states}
-    result = run_task(Task("steer-impulse", resolved.model, resolved.parameters_json, inputs)).model_dump(
+    result = run_task(Task("steer-impulse", resolved.model, resolved.model_parameters_json, inputs)).model_dump(
         mode="json", exclude={"cached"})
     if args.format == "json":
         return _emit(json.dumps(result) + "\n", args.output)
@@ -362,7 +363,7 @@ def cmd_serve(args) -> None:
         print(f"seeded {n} demo vehicle(s)", file=sys.stderr)
     print(f"ttw: database {url}; API on http://{host}:{port}/api/v1 (docs at /docs)", file=sys.stderr)
     uvicorn.run("app.main:app", host=host, port=port, workers=settings.workers, log_level=settings.log_level,
-                proxy_headers=args.proxy_headers)
+                proxy_headers=args.proxy_headers, timeout_keep_alive=int(math.ceil(settings.keep_alive_s)))
 
 
 def cmd_db(args) -> None:

@@ -15,7 +15,7 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 from .api.errors import register_exception_handlers
-from .api.middleware import BodySizeLimitMiddleware
+from .api.middleware import AccessMiddleware, BodySizeLimitMiddleware, JsonDepthMiddleware
 from .api.router import API_PREFIX, api_router
 from .api.routes import ui as dashboard_ui  # dashboard (issue 7): `/` and `/static`
 from .core.config import MB, Settings, get_settings
@@ -30,8 +30,13 @@ Stability and validation studies of tilting vehicles (Amati et al. 2011, VSD 49(
 * Every analysis, simulation and fit is stored, keyed by a content hash of (model, parameters,
   request, package version): an identical request answers `cached: true` without recomputing.
 * Long work answers **202** with a job id; poll `GET /api/v1/jobs/{id}`.
-* When the server has `TTW_API_TOKEN` set, POST/PUT/DELETE need `Authorization: Bearer <token>`.
-* Errors: 422 with the field path in `detail[].loc`; 404 unknown id; 409 conflict; 413 too large.
+* When the server has `TTW_API_TOKEN` set, POST/PUT/DELETE need `Authorization: Bearer <token>` (checked
+  before the body is read: 401 comes before 413/422). With `TTW_API_TOKEN_READS=true` GETs need a token too;
+  a read-only token (`TTW_API_READ_TOKEN`) may GET and run analyses (root locus, decay rate, mode shapes,
+  simulations, fits), which write only to the result cache.
+* Errors: 422 with the field path in `detail[].loc` (at most the first 20 listed, then a count);
+  404 unknown id; 409 conflict; 413 too large.
+* Jobs: `DELETE /api/v1/jobs/{id}` cancels a queued or running job; identical unfinished jobs are shared.
 """
 
 TAGS = [
@@ -53,31 +58,38 @@ def _build_services(settings: Settings):
     from .services.results import ResultStore
 
     settings.resolved_data_dir.mkdir(parents=True, exist_ok=True)
-    db = create_database(settings.resolved_database_url)
+    db = create_database(settings.resolved_database_url, pool_size=settings.resolved_pool_size)
     try:
         if settings.migrate_on_start:
             migrate.upgrade(db.engine)
         store = ResultStore(db, memory_entries=settings.memory_cache_entries,
                             memory_bytes=int(settings.memory_cache_mb * MB))
         store.purge_other_versions()
-        jobs = JobManager(db, store, workers=settings.job_workers, heartbeat_s=settings.job_heartbeat_s,
-                          exclusive=settings.workers == 1)
+        jobs = JobManager(db, store, workers=settings.job_workers, short_workers=settings.short_job_workers,
+                          short_s=settings.short_job_s, heartbeat_s=settings.job_heartbeat_s,
+                          exclusive=settings.workers == 1, processes=settings.job_processes)
         jobs.start()
     except Exception:
         db.dispose()
         raise
-    return Services(settings=settings, db=db, store=store, jobs=jobs)
+    import threading
+
+    return Services(settings=settings, db=db, store=store, jobs=jobs,
+                    compute_slots=threading.BoundedSemaphore(settings.compute_threads))
 
 
 @asynccontextmanager
 async def lifespan(app: FastAPI):
-    services = _build_services(app.state.settings)
+    import anyio.to_thread
+
+    anyio.to_thread.current_default_thread_limiter().total_tokens = app.state.settings.request_threads
+    services = await anyio.to_thread.run_sync(_build_services, app.state.settings)
     app.state.services = services
     log.info("ttw %s serving with database %s", package_version(), services.db.url)
     try:
         yield
     finally:
-        services.jobs.shutdown()
+        await anyio.to_thread.run_sync(services.jobs.shutdown)
         services.db.dispose()
         app.state.services = None
 
@@ -102,7 +114,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return upload_limit
         return settings.max_request_bytes
 
+    app.add_middleware(JsonDepthMiddleware, limit=settings.max_json_depth)
     app.add_middleware(BodySizeLimitMiddleware, limit_for=limit_for)
+    app.add_middleware(AccessMiddleware, settings=settings)   # outside the body limit: 401 before 413/422
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type"])

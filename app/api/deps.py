@@ -47,10 +47,14 @@ SessionDep = Annotated[Session, Depends(get_db)]
 _bearer = HTTPBearer(auto_error=False, description="Required for POST/PUT/DELETE when TTW_API_TOKEN is set")
 
 
-async def require_write_access(settings: SettingsDep,
+async def require_write_access(request: Request, settings: SettingsDep,
                          credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
-    """401 unless the bearer token matches TTW_API_TOKEN (constant-time); open when it is unset."""
-    if settings.api_token is None:
+    """401 unless the bearer token matches TTW_API_TOKEN (constant-time); open when it is unset.
+
+    :class:`app.api.middleware.AccessMiddleware` has already decided (before the body was read)
+    when it ran: it sets ``scope["ttw.access"]`` (a read-only token reaches analyses that way).
+    The check here stays for apps mounted without it, and documents the scheme in OpenAPI."""
+    if settings.api_token is None or request.scope.get("ttw.access") in ("write", "read"):
         return
     expected = settings.api_token.get_secret_value().encode()
     given = credentials.credentials.encode() if credentials is not None else b""

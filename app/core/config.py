@@ -12,6 +12,10 @@ Nothing is read at import time: call :func:`get_settings` (cached) or build a
 ``TTW_HOST``/``PORT``  bind address of ``ttw serve`` (default 127.0.0.1:8000)
 ``TTW_WORKERS``        uvicorn worker processes (default 1)
 ``TTW_API_TOKEN``      when set, every POST/PUT/DELETE needs ``Authorization: Bearer``
+``TTW_API_TOKEN_READS`` when true (and a token is set), GETs need a token too
+``TTW_API_READ_TOKEN`` a read-only token: GETs and analyses (which write only to the cache)
+``TTW_KEEP_ALIVE_S``   idle keep-alive of ``ttw serve`` (default 75 s, above clients' 5-60 s)
+``TTW_MAX_COLUMNS``/``TTW_MAX_SAMPLES``/``TTW_MAX_INFLATED_MB``  log parsing limits
 ``TTW_CORS_ORIGINS``   comma-separated or JSON list of allowed origins (default: none,
                        CORS off)
 =====================  ===========================================================
@@ -45,6 +49,14 @@ class Settings(BaseSettings):
     log_level: str = "info"
 
     api_token: SecretStr | None = Field(None, description="Bearer token required for writes when set")
+    #: With a token set: GETs need a token too (the write token or the read token).
+    api_token_reads: bool = False
+    #: A read-only token: GETs and analyses (root locus, decay rate, mode shapes, simulations, fits:
+    #: they write only to the result cache); never uploads, edits, deletes, comparisons or diagnoses.
+    api_read_token: SecretStr | None = None
+    #: Idle keep-alive timeout of ``ttw serve`` [s]: well above common client idle expiry (5-60 s),
+    #: so the server never closes a connection a client is about to reuse.
+    keep_alive_s: float = Field(75.0, gt=0)
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
 
     migrate_on_start: bool = Field(True, description="Upgrade the schema to head in the lifespan")
@@ -58,7 +70,32 @@ class Settings(BaseSettings):
     sync_simulation_samples: int = Field(50_000, ge=1)
     #: Fits of logs with more samples than this run as background jobs (202).
     sync_fit_samples: int = Field(100_000, ge=1)
-    job_workers: int = Field(2, ge=1, le=64, description="Threads running background jobs")
+    job_workers: int = Field(2, ge=1, le=64, description="Threads running long background jobs")
+    #: Run job computations in worker processes (spawned once, reused): the server's own process
+    #: (event loop, /health, request threads) never waits for a computation's GIL. False: threads.
+    job_processes: bool = True
+    #: Threads running short jobs (cost below ``short_job_cost``), so they never wait behind diagnoses.
+    short_job_workers: int = Field(1, ge=1, le=64)
+    #: Jobs whose estimated run time [s] is below this go to the short queue (see ``app.services.jobs``).
+    short_job_s: float = Field(5.0, gt=0)
+    #: Comparisons of logs with more samples than this in total run as background jobs (202).
+    sync_comparison_samples: int = Field(50_000, ge=1)
+    #: Request threads that may compute at once (parse an upload, run a synchronous analysis or
+    #: comparison); the others wait on a semaphore without holding the GIL, so the event loop and
+    #: /health stay responsive under many clients. About the number of cores.
+    compute_threads: int = Field(2, ge=1, le=64)
+    #: Threads serving synchronous requests (anyio's limiter); the DB pool is sized from it.
+    request_threads: int = Field(40, ge=1, le=1000)
+    #: Database connections per process (default: request_threads + all job workers + 4).
+    db_pool_size: int | None = Field(None, ge=1)
+    #: Most columns of a CSV log / variables of a .mat log; most samples of a log.
+    max_columns: int = Field(64, ge=2)
+    max_samples: int = Field(5_000_000, ge=200)
+    #: Most a .mat upload may inflate to [MB] (default 4 x TTW_MAX_UPLOAD_MB).
+    max_inflated_mb: float | None = Field(None, gt=0)
+    #: Deepest nesting of a JSON body (422 above) and most validation errors listed in a 422.
+    max_json_depth: int = Field(32, ge=4)
+    max_error_items: int = Field(20, ge=1)
     job_heartbeat_s: float = Field(5.0, gt=0, description="Interval at which running jobs are marked alive")
     #: In-process LRU in front of the result table: entries (0 disables it) and size [MB].
     memory_cache_entries: int = Field(256, ge=0)
@@ -76,7 +113,7 @@ class Settings(BaseSettings):
             return [part.strip() for part in text.split(",") if part.strip()]
         return value
 
-    @field_validator("api_token", mode="before")
+    @field_validator("api_token", "api_read_token", mode="before")
     @classmethod
     def _empty_token_is_none(cls, value: Any) -> Any:
         if isinstance(value, str) and not value.strip():
@@ -100,6 +137,17 @@ class Settings(BaseSettings):
     @property
     def max_request_bytes(self) -> int:
         return int(self.max_request_mb * MB)
+
+    @property
+    def max_inflated_bytes(self) -> int:
+        mb = self.max_inflated_mb if self.max_inflated_mb is not None else 4 * self.max_upload_mb
+        return int(mb * MB)
+
+    @property
+    def resolved_pool_size(self) -> int:
+        if self.db_pool_size is not None:
+            return self.db_pool_size
+        return self.request_threads + self.job_workers + self.short_job_workers + 4
 
 
 @lru_cache

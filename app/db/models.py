@@ -5,6 +5,7 @@ Tables
 vehicles       named parameter sets (model + preset + overrides, and the resolved parameters)
 track_logs     uploaded logs: raw bytes (parsed on upload, never executed, stored in the
                database rather than under any path), summary of the parse
+               (the parsed samples too, as a compressed .npz blob)
 cached_results content-addressed results (analyses, simulations, fits), key = sha256 of the
                canonical JSON of (kind, model, parameters, request, package version)
 jobs           background work (202 responses): state, progress, result key, error
@@ -24,8 +25,13 @@ from sqlalchemy.orm import Mapped, mapped_column, relationship
 from .base import Base, UTCDateTime, utcnow
 
 
+#: SQLite: AUTOINCREMENT, so a deleted row's id is never handed out again (ids name things in URLs).
+NO_REUSE = {"sqlite_autoincrement": True}
+
+
 class Vehicle(Base):
     __tablename__ = "vehicles"
+    __table_args__ = NO_REUSE
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200), unique=True)
@@ -41,6 +47,9 @@ class Vehicle(Base):
     version: Mapped[int] = mapped_column(Integer, default=1, server_default="1")
     created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime, default=utcnow)
     updated_at: Mapped[dt.datetime] = mapped_column(UTCDateTime, default=utcnow, onupdate=utcnow)
+    #: Optimistic locking: every ORM UPDATE of a vehicle says ``WHERE version = <the version read>``
+    #: (the services set the new number themselves); a concurrent writer's UPDATE matches no row.
+    __mapper_args__ = {"version_id_col": version, "version_id_generator": False}
 
     logs: Mapped[list["TrackLog"]] = relationship(back_populates="vehicle", passive_deletes="all")
     versions: Mapped[list["VehicleVersion"]] = relationship(
@@ -50,6 +59,7 @@ class Vehicle(Base):
 
 class TrackLog(Base):
     __tablename__ = "track_logs"
+    __table_args__ = NO_REUSE
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
@@ -63,6 +73,9 @@ class TrackLog(Base):
     size_bytes: Mapped[int] = mapped_column(Integer)
     sha256: Mapped[str] = mapped_column(String(64), index=True)
     content: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    #: The parsed samples (SI), ``numpy.savez_compressed`` of ``time_s`` and each channel: read
+    #: instead of re-parsing ``content`` for every fit and comparison (None for rows older than 0003).
+    arrays: Mapped[bytes | None] = mapped_column(LargeBinary, deferred=True)
     summary: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime, default=utcnow)
 
@@ -103,7 +116,7 @@ class Job(Base):
 
 class VehicleVersion(Base):
     __tablename__ = "vehicle_versions"
-    __table_args__ = (UniqueConstraint("vehicle_id", "number"),)
+    __table_args__ = (UniqueConstraint("vehicle_id", "number"), NO_REUSE)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     vehicle_id: Mapped[int] = mapped_column(ForeignKey("vehicles.id", ondelete="CASCADE"), index=True)
@@ -120,6 +133,7 @@ class VehicleVersion(Base):
 
 class Comparison(Base):
     __tablename__ = "comparisons"
+    __table_args__ = NO_REUSE
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     vehicle_id: Mapped[int] = mapped_column(ForeignKey("vehicles.id", ondelete="CASCADE"), index=True)

@@ -50,11 +50,17 @@ def _sqlite_pragmas(dbapi_connection, connection_record) -> None:  # pragma: no 
     cur.close()
 
 
-def create_database(url: str, *, echo: bool = False) -> Database:
+def create_database(url: str, *, echo: bool = False, pool_size: int | None = None) -> Database:
     """Engine for ``url``. SQLite gets foreign keys, WAL and a busy timeout (threads and
-    worker processes share the file); other backends get pre-ping."""
+    worker processes share the file); other backends get pre-ping.
+
+    ``pool_size``: connections kept (no overflow); the service passes its request threads plus
+    its job workers, so a thread never waits for a connection another thread holds while it
+    computes (no session is held during a computation either)."""
     parsed = make_url(url)
     kwargs: dict = {"echo": echo}
+    if pool_size is not None and not (parsed.get_backend_name() == "sqlite" and parsed.database in (None, "", ":memory:")):
+        kwargs.update(pool_size=int(pool_size), max_overflow=4, pool_timeout=60)
     if parsed.get_backend_name() == "sqlite":
         kwargs["connect_args"] = {"check_same_thread": False, "timeout": 10}
     else:

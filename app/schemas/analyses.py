@@ -6,7 +6,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .common import Complex, RequestModel
+from .common import MAX_PARAMETER_KEYS, Complex, RequestModel
 from .effects import EffectIn
 
 #: A speed at the HTTP edge [km/h].
@@ -38,7 +38,8 @@ class VehicleSpec(RequestModel):
     vehicle_id: int | None = Field(None, ge=1, le=2**63 - 1, description="A stored vehicle (exclusive with model/preset/parameters)")
     model: str | None = Field(None, max_length=64, description="Model name; may be omitted when preset is given")
     preset: str | None = Field(None, max_length=64, description="Preset name")
-    parameters: dict[str, Any] | None = Field(None, description="Overrides on top of the preset or the model defaults")
+    parameters: dict[str, Any] | None = Field(None, max_length=MAX_PARAMETER_KEYS,
+                                               description="Overrides on top of the preset or the model defaults")
     effects: list[EffectIn] | None = Field(None, max_length=20, description="Physical effects to enable (GET /api/v1/effects)")
 
     @model_validator(mode="after")

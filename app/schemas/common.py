@@ -26,6 +26,16 @@ class Complex(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{"re": -2.61, "im": 8.34}]})
 
 
+class PlausibilityWarningOut(BaseModel):
+    """A possible but unusual parameter set (``params.plausibility()``): which fields, and why."""
+
+    fields: list[str] = Field(description="Parameter names involved (dotted for nested sets)")
+    message: str
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "fields": ["Jx_kgm2", "mass_kg"], "message": "radius of gyration in roll 0.9 m is unusually large"}]})
+
+
 class ErrorItem(BaseModel):
     loc: list[str | int] = Field(description="Path of the offending field, e.g. [\"body\", \"parameters\", \"castor_trail_m\"]")
     msg: str
@@ -49,6 +59,10 @@ class ErrorResponse(BaseModel):
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"detail": "vehicle 12 not found"}]})
 
+
+#: Most keys of a ``parameters`` object in a request (a parameter set has far fewer; a body with
+#: 100 k keys is refused by the schema at once instead of producing 100 k errors).
+MAX_PARAMETER_KEYS = 1000
 
 #: A database id (bounded so that every backend can hold it).
 MAX_ID = 2**63 - 1

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from .common import DbId, RequestModel, ResponseModel
+from .common import MAX_PARAMETER_KEYS, PlausibilityWarningOut, DbId, RequestModel, ResponseModel
 from .effects import EffectIn
 
 ParameterName = str
@@ -52,7 +52,7 @@ class VersionIn(RequestModel):
     """A new version of a vehicle: effects replace the current list; parameters override the current set."""
 
     effects: list[EffectIn] | None = Field(None, max_length=20)
-    parameters: dict[str, Any] = Field(default_factory=dict)
+    parameters: dict[str, Any] = Field(default_factory=dict, max_length=MAX_PARAMETER_KEYS)
     note: str = Field("", max_length=2000)
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
@@ -117,6 +117,8 @@ class VersionOut(ResponseModel):
     effects: list[dict[str, Any]]
     note: str
     created_at: dt.datetime
+    warnings: list[PlausibilityWarningOut] = Field(
+        default_factory=list, description="Possible but unusual parameters (impossible ones are a 422)")
 
 
 class HistoryEntry(BaseModel):

@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import ConfigDict, Field, field_validator
 
-from .common import RequestModel, ResponseModel
+from .common import MAX_PARAMETER_KEYS, PlausibilityWarningOut, RequestModel, ResponseModel
 from .effects import EffectIn
 
 VEHICLE_EXAMPLE = {"name": "TTW CT29, softer steering damper", "preset": "ttw_ct29",
@@ -25,7 +25,8 @@ class VehicleIn(RequestModel):
     name: str = Field(min_length=1, max_length=200)
     model: str | None = Field(None, max_length=64, description="Model name (see GET /api/v1/models)")
     preset: str | None = Field(None, max_length=64, description="Preset name (see GET /api/v1/presets)")
-    parameters: dict[str, Any] = Field(default_factory=dict, description="Overrides, SI, field names of the parameter schema")
+    parameters: dict[str, Any] = Field(default_factory=dict, max_length=MAX_PARAMETER_KEYS,
+                                       description="Overrides, SI, field names of the parameter schema")
     effects: list[EffectIn] = Field(default_factory=list, max_length=20,
                                     description="Physical effects to enable (GET /api/v1/effects)")
 
@@ -52,6 +53,8 @@ class VehicleOut(ResponseModel):
     effects: list[dict[str, Any]] = Field(default_factory=list, description="Enabled effects of the current version")
     version: int = Field(1, ge=1, description="Current version (GET .../history for all of them)")
     log_count: int = Field(0, ge=0, description="Track logs attached to this vehicle")
+    warnings: list[PlausibilityWarningOut] = Field(
+        default_factory=list, description="Possible but unusual parameters (impossible ones are a 422)")
     created_at: dt.datetime
     updated_at: dt.datetime
 

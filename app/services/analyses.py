@@ -24,6 +24,8 @@ from .parameters import resolve_parameters, resolve_spec
 from .results import Task, TaskContext, computation
 
 SPEEDS_LOC = ("body", "speeds_kmh")
+#: Run-time estimate of a sweep per speed [s] (measured: 100 speeds of ttw_ct29 in about 10 ms; x2 margin).
+SWEEP_S_PER_SPEED = 2e-4
 
 
 # -- inputs ---------------------------------------------------------------------------
@@ -202,8 +204,8 @@ def compute_mode_shapes(task: Task, ctx: TaskContext) -> ModeShapesResult:
 # -- request handlers ------------------------------------------------------------------
 
 def sweep_task(kind: str, resolved: Any, speeds_kmh: list[float]) -> Task:
-    return Task(kind, resolved.model, resolved.parameters_json, resolved.task_inputs({"speeds_kmh": speeds_kmh}),
-                resolved.parameters_canonical)
+    return Task(kind, resolved.model, resolved.model_parameters_json, resolved.task_inputs({"speeds_kmh": speeds_kmh}),
+                resolved.model_parameters_canonical)
 
 
 def run_sweep(session: Session, services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
@@ -217,18 +219,18 @@ def run_sweep(session: Session, services: Services, kind: str, request: SweepReq
         check_speeds(build(task), speeds)
 
     return services.execute(session, task, background=background or len(speeds) > settings.sync_speeds_limit,
-                            precheck=precheck)
+                            precheck=precheck, cost_s=SWEEP_S_PER_SPEED * len(speeds))
 
 
 def run_mode_shapes(session: Session, services: Services, request: ModeShapesRequest, *, background: bool) -> Outcome:
     resolved = resolve_spec(session, request)
-    task = Task("mode-shapes", resolved.model, resolved.parameters_json,
-                resolved.task_inputs({"speed_kmh": float(request.speed_kmh)}), resolved.parameters_canonical)
+    task = Task("mode-shapes", resolved.model, resolved.model_parameters_json,
+                resolved.task_inputs({"speed_kmh": float(request.speed_kmh)}), resolved.model_parameters_canonical)
 
     def precheck() -> None:
         check_speeds(build(task), [request.speed_kmh], ("body", "speed_kmh"), single=True)
 
-    return services.execute(session, task, background=background, precheck=precheck)
+    return services.execute(session, task, background=background, precheck=precheck, cost_s=0.05)
 
 
 # -- async entry points: a cached answer straight from the event loop -------------------
@@ -239,6 +241,14 @@ def _speed_count(speeds: Sequence[float] | SpeedRange) -> int | float:
     return len(speeds)
 
 
+#: Most parameter overrides resolved on the event loop (bigger requests resolve in a worker thread).
+LOOP_PARAMETER_KEYS = 64
+
+
+def _small(request: Any) -> bool:
+    return len(request.parameters or {}) <= LOOP_PARAMETER_KEYS and len(getattr(request, "effects", None) or ()) <= 8
+
+
 def _in_memory(services: Services, task: Task) -> Outcome | None:
     body = services.store.peek(services.store.key(task))
     return None if body is None else Outcome(body=body, cached=True)
@@ -247,7 +257,8 @@ def _in_memory(services: Services, task: Task) -> Outcome | None:
 async def sweep(services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
     """Root locus / decay rate. An inline request whose result is in the in-process cache is
     answered on the event loop (CPU only, no I/O); anything else runs in the thread pool."""
-    if request.vehicle_id is None and _speed_count(request.speeds_kmh) <= services.settings.sync_speeds_limit:
+    if (request.vehicle_id is None and _speed_count(request.speeds_kmh) <= services.settings.sync_speeds_limit
+            and _small(request)):
         resolved = resolve_spec(None, request)   # inline: no session needed
         task = sweep_task(kind, resolved, expand_speeds(request.speeds_kmh, services.settings.max_speeds_per_sweep))
         hit = _in_memory(services, task)
@@ -261,11 +272,11 @@ async def sweep(services: Services, kind: str, request: SweepRequest, *, backgro
 
 
 async def mode_shapes(services: Services, request: ModeShapesRequest, *, background: bool) -> Outcome:
-    if request.vehicle_id is None:
+    if request.vehicle_id is None and _small(request):
         resolved = resolve_spec(None, request)   # inline: no session needed
-        hit = _in_memory(services, Task("mode-shapes", resolved.model, resolved.parameters_json,
+        hit = _in_memory(services, Task("mode-shapes", resolved.model, resolved.model_parameters_json,
                                         resolved.task_inputs({"speed_kmh": float(request.speed_kmh)}),
-                                        resolved.parameters_canonical))
+                                        resolved.model_parameters_canonical))
         if hit is not None:
             return hit
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import Callable
 
 from sqlalchemy.orm import Session
@@ -29,13 +30,22 @@ class Services:
     db: Database
     store: ResultStore
     jobs: JobManager
+    #: Bounds the request threads computing at once (``TTW_COMPUTE_THREADS``): ``with services.computing():``.
+    compute_slots: threading.BoundedSemaphore = field(default_factory=lambda: threading.BoundedSemaphore(2))
+
+    def computing(self) -> threading.BoundedSemaphore:
+        """The semaphore to hold around CPU work done in a request thread (not around I/O)."""
+        return self.compute_slots
 
     def execute(self, session: Session, task: Task, *, background: bool,
-                precheck: Callable[[], None] | None = None) -> Outcome:
+                precheck: Callable[[], None] | None = None, cost_s: float = float("inf")) -> Outcome:
         """Stored result if any; else run now, or as a job when ``background``.
 
         ``precheck`` runs before a job is accepted, so that a request that would fail
-        answers its 422 at once rather than as a failed job.
+        answers its 422 at once rather than as a failed job. ``cost_s`` is the estimated run
+        time [s] (it picks the job queue). The session is closed before a synchronous
+        computation: no connection is held while computing (the computation opens its own
+        short sessions to read and write).
         """
         body = self.store.lookup(self.store.key(task))
         if body is not None:
@@ -43,6 +53,8 @@ class Services:
         if background:
             if precheck is not None:
                 precheck()
-            return Outcome(job=self.jobs.submit(session, task))
-        body, cached = self.store.get_or_compute(task)
+            return Outcome(job=self.jobs.submit(session, task, cost_s=cost_s))
+        session.close()
+        with self.computing():
+            body, cached = self.store.get_or_compute(task)
         return Outcome(body=body, cached=cached)

@@ -1,6 +1,7 @@
 """Background jobs: persisted records, run in a thread pool.
 
-States: ``queued -> running -> succeeded | failed``. A job's record holds its task
+States: ``queued -> running -> succeeded | failed``, and ``cancelled`` from queued or running
+(``DELETE /jobs/{id}``). A job's record holds its task
 (self-contained: model, parameters, inputs), its progress and, when done, the key of
 its stored result (or the error the synchronous request would have answered).
 
@@ -9,6 +10,18 @@ at start-up was interrupted and is marked failed. With several worker processes 
 a database, each process marks its own jobs alive every ``TTW_JOB_HEARTBEAT_S`` seconds;
 a queued/running job whose heartbeat is older than three intervals is marked failed at
 start-up, by the heartbeat thread, and whenever it is read. So no job stays 'running'.
+
+Sharing: a job's ``result_key`` is its task's content hash from the start, and submitting a
+task identical to an unfinished job returns that job (no new row, no second computation).
+
+Fairness: two pools. A job whose estimated run time (``cost_s``, given by the submitter) is
+below ``short_s`` goes to the short pool (``TTW_SHORT_JOB_WORKERS`` threads), anything else to
+the long pool (``TTW_JOB_WORKERS``), so a 50 ms sweep never waits behind 20 diagnoses.
+
+Cancellation is cooperative: a cancelled queued job never starts; a running one stops at its
+next progress report (the computation's ``ctx.progress`` raises :class:`JobCancelled`; the
+report is a conditional UPDATE on ``state = 'running'``, so a cancel made by another process
+is seen too). A result finished after the cancel is kept in the cache but the job stays cancelled.
 """
 
 from __future__ import annotations
@@ -28,12 +41,18 @@ from sqlalchemy.orm import Session
 from ..db.base import utcnow
 from ..db.models import Job
 from ..db.session import Database
-from .errors import NotFound, ServiceError
+from .errors import Conflict, NotFound, ServiceError
 from .results import ResultStore, Task, TaskContext
 
 log = logging.getLogger(__name__)
 
 UNFINISHED = ("queued", "running")
+#: Most error items kept in a failed job's error (as in a 422).
+MAX_ERROR_ITEMS = 20
+
+
+class JobCancelled(Exception):
+    """Raised inside a computation (from its progress callback) when its job was cancelled."""
 
 
 def _error(status_code: int, detail: Any) -> dict[str, Any]:
@@ -41,15 +60,33 @@ def _error(status_code: int, detail: Any) -> dict[str, Any]:
 
 
 class JobManager:
-    def __init__(self, db: Database, store: ResultStore, *, workers: int = 2, heartbeat_s: float = 5.0,
-                 exclusive: bool = True):
+    def __init__(self, db: Database, store: ResultStore, *, workers: int = 2, short_workers: int = 1,
+                 short_s: float = 5.0, heartbeat_s: float = 5.0, exclusive: bool = True, processes: bool = False):
         self.db = db
         self.store = store
         self.heartbeat_s = float(heartbeat_s)
         self.exclusive = exclusive
+        self.short_s = float(short_s)
         self.owner = f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
         self._executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ttw-job")
+        self._short = ThreadPoolExecutor(max_workers=short_workers, thread_name_prefix="ttw-job-short")
         self._active: set[str] = set()
+        self._cancelled: set[str] = set()
+        self._short_ids: set[str] = set()
+        self._submit_lock = threading.Lock()
+        self.runner = JobRunner(db, store, self.owner)
+        #: Process mode: (long, short) process pools; the threads above only wait on them, so the
+        #: computations never hold this process's GIL (the event loop, /health, stay responsive).
+        self._processes = None
+        if processes:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            ctx = multiprocessing.get_context("spawn")
+            args = (db.engine.url.render_as_string(hide_password=False), store.version, self.owner, os.getpid())
+            self._processes = (
+                ProcessPoolExecutor(workers, mp_context=ctx, initializer=_child_init, initargs=args),
+                ProcessPoolExecutor(short_workers, mp_context=ctx, initializer=_child_init, initargs=args))
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._heartbeat: threading.Thread | None = None
@@ -64,6 +101,10 @@ class JobManager:
         """Stop taking work; jobs not finished are marked failed (they will not finish)."""
         self._stop.set()
         self._executor.shutdown(wait=False, cancel_futures=True)
+        self._short.shutdown(wait=False, cancel_futures=True)
+        if self._processes is not None:
+            for pool in self._processes:
+                pool.shutdown(wait=False, cancel_futures=True)
         with self.db.session() as session:
             session.execute(
                 update(Job).where(Job.owner == self.owner, Job.state.in_(UNFINISHED))
@@ -106,64 +147,74 @@ class JobManager:
                 log.exception("job heartbeat failed")
 
     # -- submit and run --------------------------------------------------------------
-    def submit(self, session: Session, task: Task) -> Job:
-        """Persist a queued job (committed) and hand it to the pool."""
-        now = utcnow()
-        job = Job(id=uuid.uuid4().hex, kind=task.kind, state="queued", progress=0.0, request=task.to_record(),
-                  owner=self.owner, heartbeat_at=now, created_at=now)
-        session.add(job)
-        session.commit()
+    def submit(self, session: Session, task: Task, *, cost_s: float = float("inf")) -> Job:
+        """Persist a queued job (committed) and hand it to a pool; an identical unfinished job
+        (same content hash) is returned instead. ``cost_s``: the estimated run time [s]."""
+        key = self.store.key(task)
+        with self._submit_lock:
+            existing = session.execute(select(Job).where(Job.result_key == key, Job.state.in_(UNFINISHED))
+                                       .order_by(Job.created_at).limit(1)).scalar_one_or_none()
+            if existing is not None:
+                return existing
+            now = utcnow()
+            job = Job(id=uuid.uuid4().hex, kind=task.kind, state="queued", progress=0.0, request=task.to_record(),
+                      result_key=key, owner=self.owner, heartbeat_at=now, created_at=now)
+            session.add(job)
+            session.commit()
         with self._lock:
             self._active.add(job.id)
+        short = cost_s < self.short_s
+        pool = self._short if short else self._executor
+        if short:
+            with self._lock:
+                self._short_ids.add(job.id)
         try:
-            self._executor.submit(self._run, job.id)
+            pool.submit(self._run, job.id)
         except RuntimeError:  # executor shut down
             with self._lock:
                 self._active.discard(job.id)
             self._finish(job.id, state="failed", error=_error(503, "the server is shutting down"))
         return job
 
-    def _set(self, job_id: str, *, only_if: tuple[str, ...] = UNFINISHED, **values: Any) -> bool:
-        with self.db.session() as session:
-            n = session.execute(update(Job).where(Job.id == job_id, Job.owner == self.owner, Job.state.in_(only_if))
-                                .values(**values)).rowcount
-            session.commit()
-        return bool(n)
+    def cancel(self, session: Session, job_id: str) -> Job:
+        """Cancel a queued or running job (409 when it has finished already)."""
+        job = session.get(Job, job_id)
+        if job is None:
+            raise NotFound("job", job_id)
+        n = session.execute(update(Job).where(Job.id == job_id, Job.state.in_(UNFINISHED))
+                            .values(state="cancelled", finished_at=utcnow(),
+                                    error=_error(499, "cancelled by a client (DELETE /jobs/{id})"))).rowcount
+        session.commit()
+        session.refresh(job)
+        if not n:
+            raise Conflict(f"job {job_id} has already {job.state}; only queued or running jobs can be cancelled")
+        with self._lock:
+            if job_id in self._active:
+                self._cancelled.add(job_id)
+        return job
 
-    def _finish(self, job_id: str, **values: Any) -> None:
-        self._set(job_id, finished_at=utcnow(), **values)
+    def _set(self, job_id: str, **kw: Any) -> bool:
+        return self.runner.set(job_id, **kw)
 
-    def _progress(self, job_id: str):
-        last = [0.0]
-
-        def report(fraction: float) -> None:
-            fraction = min(max(float(fraction), 0.0), 0.99)
-            if fraction - last[0] >= 0.01:
-                last[0] = fraction
-                self._set(job_id, only_if=("running",), progress=fraction, heartbeat_at=utcnow())
-        return report
+    def _finish(self, job_id: str, **kw: Any) -> None:
+        self.runner.finish(job_id, **kw)
 
     def _run(self, job_id: str) -> None:
+        """Thread mode: run here. Process mode: run in a worker process (see :class:`JobRunner`)."""
         try:
-            if not self._set(job_id, only_if=("queued",), state="running", started_at=utcnow(),
-                             heartbeat_at=utcnow(), progress=0.01):
-                return
-            with self.db.session() as session:
-                record = session.execute(select(Job.request).where(Job.id == job_id)).scalar_one()
-            task = Task.from_record(record)
-            key = self.store.key(task)
-            if self.store.lookup(key) is None:
-                key, _ = self.store.compute(task, TaskContext(db=self.db, progress=self._progress(job_id)))
-            self._finish(job_id, state="succeeded", progress=1.0, result_key=key)
-        except ServiceError as exc:
-            detail = getattr(exc, "errors", None) or exc.detail
-            self._finish(job_id, state="failed", error=_error(exc.status_code, detail))
-        except Exception:
-            log.exception("job %s failed", job_id)
-            self._finish(job_id, state="failed", error=_error(500, "internal error while running the job"))
+            if self._processes is None:
+                self.runner.run(job_id, cancelled=lambda: job_id in self._cancelled)
+            else:
+                pool = self._processes[1] if job_id in self._short_ids else self._processes[0]
+                pool.submit(_child_run, job_id).result()
+        except Exception:  # pragma: no cover - a worker process died (OOM killer, SIGKILL)
+            log.exception("job %s: worker process failed", job_id)
+            self._finish(job_id, state="failed", error=_error(500, "the worker process running this job died"))
         finally:
             with self._lock:
                 self._active.discard(job_id)
+                self._cancelled.discard(job_id)
+                self._short_ids.discard(job_id)
 
     # -- read ------------------------------------------------------------------------
     def get(self, session: Session, job_id: str) -> tuple[Job, str | None]:
@@ -194,3 +245,97 @@ class JobManager:
             stmt, count = stmt.where(Job.state == state), count.where(Job.state == state)
         jobs = list(session.execute(stmt.order_by(Job.created_at.desc()).limit(limit).offset(offset)).scalars())
         return jobs, int(session.execute(count).scalar_one())
+
+
+class JobRunner:
+    """Runs one job's computation and records its state; the same code in a job thread or in a
+    worker process (which has its own Database and ResultStore, and the parent's owner id).
+
+    Cancellation: ``cancelled()`` (the parent's in-process flag, thread mode) is checked at every
+    progress report, and the job row is re-read at most every ``CHECK_S`` seconds (a conditional
+    UPDATE on ``state = 'running'``), so a cancel made by any process stops the computation at
+    its next report. In a worker process a dead parent ends the computation too.
+    """
+
+    CHECK_S = 0.25
+
+    def __init__(self, db: Database, store: ResultStore, owner: str, parent_pid: int | None = None):
+        self.db, self.store, self.owner, self.parent_pid = db, store, owner, parent_pid
+
+    def set(self, job_id: str, *, only_if: tuple[str, ...] = UNFINISHED, **values: Any) -> bool:
+        with self.db.session() as session:
+            n = session.execute(update(Job).where(Job.id == job_id, Job.owner == self.owner, Job.state.in_(only_if))
+                                .values(**values)).rowcount
+            session.commit()
+        return bool(n)
+
+    def finish(self, job_id: str, *, only_if: tuple[str, ...] = UNFINISHED, **values: Any) -> None:
+        self.set(job_id, only_if=only_if, finished_at=utcnow(), **values)
+
+    def progress(self, job_id: str, cancelled=lambda: False):
+        import time
+
+        last = [0.0, time.monotonic()]
+
+        def report(fraction: float) -> None:
+            if cancelled():
+                raise JobCancelled(job_id)
+            if self.parent_pid is not None and os.getppid() != self.parent_pid:
+                os._exit(3)  # the server died: stop computing for nobody
+            fraction = min(max(float(fraction), 0.0), 0.99)
+            now = time.monotonic()
+            if fraction - last[0] >= 0.01 or now - last[1] >= self.CHECK_S:
+                last[0], last[1] = max(fraction, last[0]), now
+                if not self.set(job_id, only_if=("running",), progress=last[0], heartbeat_at=utcnow()):
+                    raise JobCancelled(job_id)  # cancelled (or failed) meanwhile, maybe by another process
+        return report
+
+    def run(self, job_id: str, cancelled=lambda: False) -> None:
+        try:
+            if cancelled():
+                return
+            if not self.set(job_id, only_if=("queued",), state="running", started_at=utcnow(),
+                            heartbeat_at=utcnow(), progress=0.01):
+                return
+            with self.db.session() as session:
+                record = session.execute(select(Job.request).where(Job.id == job_id)).scalar_one()
+            task = Task.from_record(record)
+            key = self.store.key(task)
+            if self.store.lookup(key) is None:
+                key, _ = self.store.compute(task, TaskContext(db=self.db, progress=self.progress(job_id, cancelled)))
+            self.finish(job_id, only_if=("running",), state="succeeded", progress=1.0, result_key=key)
+        except JobCancelled:
+            log.info("job %s cancelled", job_id)
+        except ServiceError as exc:
+            detail = getattr(exc, "errors", None) or exc.detail
+            if isinstance(detail, list) and len(detail) > MAX_ERROR_ITEMS:
+                detail = [*detail[:MAX_ERROR_ITEMS], {"loc": ["body"], "type": "too_many_errors",
+                                                      "msg": f"{len(detail) - MAX_ERROR_ITEMS} more errors not listed "
+                                                             f"({len(detail)} in all)"}]
+            self.finish(job_id, state="failed", error=_error(exc.status_code, detail))
+        except Exception:
+            log.exception("job %s failed", job_id)
+            self.finish(job_id, state="failed", error=_error(500, "internal error while running the job"))
+
+
+#: The worker process's runner (set by :func:`_child_init`).
+_CHILD: JobRunner | None = None
+
+
+def _child_init(url: str, version: str, owner: str, parent_pid: int) -> None:
+    """Initializer of a job worker process: its own engine (a few connections) and result store."""
+    global _CHILD
+    import signal
+
+    from ..db.session import create_database
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the server's Ctrl-C is the parent's to handle
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    db = create_database(url, pool_size=2)
+    _CHILD = JobRunner(db, ResultStore(db, memory_entries=0, version=version), owner, parent_pid)
+
+
+def _child_run(job_id: str) -> None:
+    assert _CHILD is not None
+    _CHILD.run(job_id)

@@ -4,11 +4,14 @@ bytes are kept in the database), list, read back, delete, fit (Eq. 9, cached).""
 from __future__ import annotations
 
 import hashlib
+import io
+import json
 import math
 from pathlib import PurePath
 from typing import Any, BinaryIO
 
 import numpy as np
+from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
@@ -20,6 +23,8 @@ from .errors import InvalidRequest, NotFound, PayloadTooLarge, Unavailable
 from .features import has_fitting, has_logs
 from .results import Task, TaskContext, computation
 
+#: Run-time estimate of an Eq. 9 fit per sample [s] (bench_fitting: about 5 ms for 5,000 samples; x4 margin).
+FIT_S_PER_SAMPLE = 4e-6
 #: Fields of a LogFormatError that are form fields of the upload; anything else is about the file.
 _FORM_FIELDS = {"speed_kmh", "castor_trail_mm"}
 
@@ -45,17 +50,49 @@ def _format_of(filename: str | None, data: bytes) -> str:
 
 
 def parse_log(data: bytes, *, fmt: str, speed_kmh: float | None, castor_trail_mm: float | None,
-              name: str | None, max_bytes: int, extra_columns: str = "raise"):
-    """The core's TrackLog from bytes (422 naming the field, row or column otherwise)."""
-    from ttw_core.io import LogFormatError, read_log
+              name: str | None, max_bytes: int, extra_columns: str = "raise", limits: dict[str, int] | None = None):
+    """The core's TrackLog from bytes (422 naming the field, row or column otherwise).
 
+    ``limits``: ``max_columns``, ``max_samples`` and (for .mat) ``max_inflated_bytes``, from
+    :func:`parse_limits`."""
+    from ttw_core.io.logs import LogFormatError, read_csv, read_mat
+
+    kwargs = dict(limits or {})
+    if fmt != "mat":
+        kwargs.pop("max_inflated_bytes", None)
+    reader = read_mat if fmt == "mat" else read_csv
     try:
-        return read_log(data, format=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=name,
-                        max_bytes=max_bytes, extra_columns=extra_columns)
+        return reader(data, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=name,
+                      max_bytes=max_bytes, extra_columns=extra_columns, **kwargs)
     except LogFormatError as exc:
         raise _log_error(exc) from None
     except (ValueError, TypeError, OverflowError, MemoryError) as exc:
         raise InvalidRequest.at(["body", "file"], f"cannot read the log: {exc}", "log_format") from None
+
+
+def parse_limits(settings: Any) -> dict[str, int]:
+    """The parsing limits of the settings (TTW_MAX_COLUMNS, TTW_MAX_SAMPLES, TTW_MAX_INFLATED_MB)."""
+    return {"max_columns": settings.max_columns, "max_samples": settings.max_samples,
+            "max_inflated_bytes": settings.max_inflated_bytes}
+
+
+def pack_arrays(log: Any) -> bytes:
+    """The parsed samples as a compressed .npz (``time_s`` and one array per channel, SI)."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, time_s=log.time_s, **{f"channel__{k}": v for k, v in log.channels.items()})
+    return buf.getvalue()
+
+
+def unpack_log(row: TrackLogRow, blob: bytes):
+    """The core's TrackLog from a stored .npz (no re-parse; the time checks run again, cheaply)."""
+    from ttw_core.io import TrackLog
+
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        t = z["time_s"]
+        channels = {k[len("channel__"):]: z[k] for k in z.files if k.startswith("channel__")}
+    src = {c["name"]: c.get("source_unit", "rad") for c in (row.summary or {}).get("channels", [])}
+    return TrackLog(t, channels, row.speed_kmh / 3.6, None if row.castor_trail_mm is None else row.castor_trail_mm / 1000.0,
+                    "", row.original_filename or row.name, {k: src[k] for k in channels if k in src})
 
 
 def summarize(log: Any) -> LogSummary:
@@ -111,14 +148,17 @@ def create_log(session: Session, services: Services, *, stream: BinaryIO, filena
         raise NotFound("vehicle", vehicle_id)
     label = PurePath(filename).name[:255] if filename else None
     fmt = _format_of(label, data)
-    log = parse_log(data, fmt=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=label, max_bytes=limit,
-                    extra_columns=extra_columns)
-    summary = summarize(log)
+    session.close()   # no connection held while parsing
+    with services.computing():
+        log = parse_log(data, fmt=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=label,
+                        max_bytes=limit, extra_columns=extra_columns, limits=parse_limits(services.settings))
+        summary = summarize(log)
+        arrays = pack_arrays(log)
     row = TrackLogRow(name=(name or log.name or label or "log")[:200], vehicle_id=vehicle_id,
                       speed_kmh=float(log.speed_kmh),
                       castor_trail_mm=None if log.castor_trail_mm is None else float(log.castor_trail_mm),
                       original_filename=label, format=fmt, size_bytes=len(data),
-                      sha256=hashlib.sha256(data).hexdigest(), content=data,
+                      sha256=hashlib.sha256(data).hexdigest(), content=data, arrays=arrays,
                       summary=summary.model_dump(mode="json"))
     session.add(row)
     session.commit()
@@ -142,30 +182,89 @@ def _get(session: Session, log_id: int) -> TrackLogRow:
     return row
 
 
-def _reparse(row: TrackLogRow, max_bytes: int):
-    return parse_log(row.content, fmt=row.format, speed_kmh=row.speed_kmh, castor_trail_mm=row.castor_trail_mm,
-                     name=row.original_filename, max_bytes=max(max_bytes, row.size_bytes), extra_columns="ignore")
+def load_logs(db: Any, log_ids: list[int], settings: Any = None) -> dict[int, Any]:
+    """id -> the core's TrackLog, read in one short session (closed before the caller computes):
+    from the stored .npz, or parsed from the raw bytes for rows older than migration 0003."""
+    from sqlalchemy.orm import undefer
+
+    out = {}
+    with db.session() as session:
+        rows = session.execute(select(TrackLogRow).where(TrackLogRow.id.in_(list(log_ids)))
+                               .options(undefer(TrackLogRow.arrays))).scalars().all()
+        pending = {r.id: (r, r.arrays) for r in rows}
+        missing = [r.id for r in rows if r.arrays is None]
+        raw = {}
+        if missing:
+            raw = dict(session.execute(select(TrackLogRow.id, TrackLogRow.content)
+                                       .where(TrackLogRow.id.in_(missing))).all())
+    for lid, (row, blob) in pending.items():
+        if blob is not None:
+            out[lid] = unpack_log(row, blob)
+        else:
+            limits = parse_limits(settings) if settings is not None else None
+            out[lid] = parse_log(raw[lid], fmt=row.format, speed_kmh=row.speed_kmh, castor_trail_mm=row.castor_trail_mm,
+                                 name=row.original_filename, max_bytes=max(row.size_bytes, 1), extra_columns="ignore",
+                                 limits=limits)
+    return out
 
 
 def _finite_or_none(a) -> list[float | None]:
     return [float(x) if math.isfinite(x) else None for x in np.asarray(a, dtype=float)]
 
 
-def get_log(session: Session, services: Services, log_id: int, *, include_data: bool = False) -> LogOut:
+def get_log(session: Session, services: Services, log_id: int) -> LogOut:
+    """A log's record and summary (``stream_log`` gives its samples)."""
+    return _out(_get(session, log_id))
+
+
+#: Samples per chunk of a streamed ``include_data`` answer.
+STREAM_CHUNK = 20_000
+
+
+def _json_floats(a: np.ndarray) -> str:
+    """A JSON array body (without brackets) of floats, NaN/inf as null, shortest repr."""
+    parts = np.asarray(a, dtype=float).tolist()
+    return ",".join("null" if not math.isfinite(x) else repr(x) for x in parts)
+
+
+def stream_log(services: Services, log_id: int):
+    """(first chunk, iterator of the rest) of ``GET /logs/{id}?include_data=true``: the LogOut JSON
+    with ``data`` written chunk by chunk (never the whole document in memory). The first chunk
+    is made eagerly so a missing log is a 404, not a broken stream."""
+    _require_logs()
+    with services.db.session() as session:
+        row = _get(session, log_id)
+        head = _out(row).model_dump_json(exclude={"data"})
+    log = load_logs(services.db, [log_id], services.settings)[log_id]
+
+    def rest():
+        def series(a):
+            for i in range(0, a.size, STREAM_CHUNK):
+                yield ("," if i else "") + _json_floats(a[i:i + STREAM_CHUNK])
+        yield '"time_s":['
+        yield from series(log.time_s)
+        yield '],"channels":{'
+        for k, (name, values) in enumerate(log.channels.items()):
+            yield ("," if k else "") + f'"{name}":['
+            yield from series(values)
+            yield "]"
+        yield '},"units":' + json.dumps(dict(log.units)) + "}}"
+    return head[:-1] + ',"data":{', rest()
+
+
+def delete_log(session: Session, log_id: int, store=None) -> None:
+    """Delete a log. Its cached fits stay (keyed on the bytes' sha256, shared by identical uploads);
+    the diagnoses made with it go, with their cached results (``store``: the ResultStore)."""
+    from ..db.models import Diagnosis
+
     row = _get(session, log_id)
-    data = None
-    if include_data:
-        _require_logs()
-        log = _reparse(row, services.settings.max_upload_bytes)
-        data = {"time_s": _finite_or_none(log.time_s), "channels": {k: _finite_or_none(v) for k, v in log.channels.items()},
-                "units": dict(log.units)}
-    return _out(row, data)
-
-
-def delete_log(session: Session, log_id: int) -> None:
-    """Delete a log (its cached fits stay: they are content-addressed and shared)."""
-    session.delete(_get(session, log_id))
+    diagnoses = [did for did, ids in session.execute(select(Diagnosis.id, Diagnosis.log_ids)) if log_id in (ids or [])]
+    if diagnoses:
+        session.execute(sa_delete(Diagnosis).where(Diagnosis.id.in_(diagnoses)))
+    session.delete(row)
     session.commit()
+    if store is not None:
+        store.forget(diagnoses)
 
 
 # -- the Eq. 9 fit ------------------------------------------------------------------------
@@ -178,12 +277,16 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
     if ctx.db is None:
         raise RuntimeError("log-fit needs the database")
     with ctx.db.session() as session:
-        row = session.execute(select(TrackLogRow).where(TrackLogRow.sha256 == inp["sha256"]).limit(1)).scalar_one_or_none()
-        if row is None:
-            raise NotFound("log with sha256", inp["sha256"])
-        content = row.content
-    log = parse_log(content, fmt=inp["format"], speed_kmh=inp["speed_kmh"], castor_trail_mm=inp["castor_trail_mm"],
-                    name=None, max_bytes=len(content), extra_columns="ignore")
+        lid = session.execute(select(TrackLogRow.id).where(TrackLogRow.sha256 == inp["sha256"]).limit(1)).scalar_one_or_none()
+    if lid is None:
+        raise NotFound("log with sha256", inp["sha256"])
+    log = load_logs(ctx.db, [lid])[lid]
+    if log.speed_kmh != inp["speed_kmh"] or log.castor_trail_mm != inp["castor_trail_mm"]:
+        # another upload of the same bytes with other metadata: the task's own speed and trail count
+        from ttw_core.io import TrackLog
+        log = TrackLog(log.time_s, dict(log.channels), inp["speed_kmh"] / 3.6,
+                       None if inp["castor_trail_mm"] is None else inp["castor_trail_mm"] / 1000.0, "", log.name,
+                       log.source_units)
     opts = inp["options"]
     channels = opts["channels"]
     if channels is not None:
@@ -213,4 +316,5 @@ def run_fit(session: Session, services: Services, log_id: int, request: FitReque
               "castor_trail_mm": row.castor_trail_mm, "options": request.model_dump(mode="json")}
     task = Task("log-fit", "", {}, inputs)
     n = int((row.summary or {}).get("n_samples", 0))
-    return services.execute(session, task, background=background or n > services.settings.sync_fit_samples)
+    return services.execute(session, task, background=background or n > services.settings.sync_fit_samples,
+                            cost_s=FIT_S_PER_SAMPLE * n)

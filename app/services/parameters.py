@@ -30,6 +30,10 @@ class Resolved:
     vehicle_id: int | None = None
     parameters_json: dict[str, Any] = field(default=None, compare=False)  # type: ignore[assignment]
     parameters_canonical: str = field(default=None, compare=False, repr=False)  # type: ignore[assignment]
+    #: The set without what no model reads (``uncertainty``): the parameters of analysis and
+    #: simulation tasks, so that declaring an uncertainty does not split their cache.
+    model_parameters_json: dict[str, Any] = field(default=None, compare=False, repr=False)  # type: ignore[assignment]
+    model_parameters_canonical: str = field(default=None, compare=False, repr=False)  # type: ignore[assignment]
     effects: tuple[dict[str, Any], ...] = ()
     version: int | None = None
 
@@ -49,6 +53,10 @@ class Resolved:
             object.__setattr__(self, "parameters_json", self.params.model_dump(mode="json"))
         if self.parameters_canonical is None:
             object.__setattr__(self, "parameters_canonical", canonical_json(self.parameters_json))
+        if self.model_parameters_json is None:
+            physical = {k: v for k, v in self.parameters_json.items() if k != "uncertainty"}
+            object.__setattr__(self, "model_parameters_json", physical)
+            object.__setattr__(self, "model_parameters_canonical", canonical_json(physical))
 
 
 def resolve_parameters(model: str | None, preset: str | None, overrides: dict[str, Any] | None,
@@ -160,3 +168,24 @@ def resolve_spec(session: Session, spec: Any) -> Resolved:
 
         resolved = replace(resolved, effects=effects)
     return resolved
+
+
+def plausibility_warnings(model: str, parameters: dict[str, Any]) -> list[dict[str, Any]]:
+    """``[{fields, message}]`` of ``params.plausibility()`` for a stored (already validated) set.
+
+    A set that no longer validates (e.g. stored before a bound tightened) gives one warning naming
+    the fields instead of failing the read."""
+    from pydantic import ValidationError
+    from ttw_core.models import get_model_class
+
+    try:
+        cls = get_model_class(model).parameter_class
+        params = cls.model_validate(parameters)
+    except KeyError:
+        return []
+    except (ValidationError, ValueError) as exc:
+        errors = exc.errors() if isinstance(exc, ValidationError) else []
+        fields = [".".join(str(p) for p in e.get("loc", ())) for e in errors] or []
+        return [{"fields": fields, "message": f"the stored parameter set no longer validates: {exc}"[:500]}]
+    check = getattr(params, "plausibility", None)
+    return [w.to_dict() for w in check()] if callable(check) else []

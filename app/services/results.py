@@ -198,7 +198,8 @@ class ResultStore:
 
     # -- compute ---------------------------------------------------------------------
     def compute(self, task: Task, ctx: TaskContext | None = None) -> tuple[str, str]:
-        """Run a task and store its result. Returns (key, body)."""
+        """Run a task and store its result. Returns (key, body). No session is held meanwhile
+        (computations open their own short sessions)."""
         result = get_computation(task.kind)(task, ctx or TaskContext(db=self.db))
         body = serialize(result)
         key = self.key(task)
@@ -213,6 +214,21 @@ class ResultStore:
             return body, True
         _, body = self.compute(task)
         return body, False
+
+    def forget(self, keys) -> int:
+        """Delete stored results (the table and the in-process LRU): dependent rows go with their sources."""
+        keys = [k for k in keys if k]
+        if not keys:
+            return 0
+        with self._lock:
+            for k in keys:
+                old = self._memory.pop(k, None)
+                if old is not None:
+                    self._memory_size -= len(old)
+        with self.db.session() as session:
+            n = session.execute(delete(CachedResult).where(CachedResult.key.in_(keys))).rowcount
+            session.commit()
+        return int(n or 0)
 
     # -- maintenance -----------------------------------------------------------------
     def purge_other_versions(self) -> int:

@@ -19,6 +19,8 @@ from .results import Task, TaskContext, computation
 
 #: Nonlinear runs (solve_ivp) cost about this many linear samples per sample when routing to jobs.
 NONLINEAR_COST = 5
+#: Run-time estimate per linear sample [s] (linear 3 s at 1 kHz: about 1 ms; wide margin).
+SIMULATION_S_PER_SAMPLE = 2e-6
 
 #: Which request field a core ValueError is about, from the words in its message.
 _FIELDS = ("duration_s", "sample_rate_hz", "pre_trigger_s", "initial_state", "roll_limit_rad", "method", "hold",
@@ -127,8 +129,8 @@ def run_steer_impulse(session: Session, services: Services, request: SteerImpuls
         "roll_limit_rad": None if request.roll_limit_rad is None else float(request.roll_limit_rad),
         "include_states": bool(request.include_states),
     }
-    task = Task("steer-impulse", resolved.model, resolved.parameters_json, resolved.task_inputs(inputs),
-                resolved.parameters_canonical)
+    task = Task("steer-impulse", resolved.model, resolved.model_parameters_json, resolved.task_inputs(inputs),
+                resolved.model_parameters_canonical)
     cost = n * (NONLINEAR_COST if request.method == "nonlinear" else 1)
 
     def precheck() -> None:
@@ -138,4 +140,4 @@ def run_steer_impulse(session: Session, services: Services, request: SteerImpuls
             raise InvalidRequest.at(["body", "method"], f"model {model.name!r} has no nonlinear formulation; use 'linear'")
 
     return services.execute(session, task, background=background or cost > settings.sync_simulation_samples,
-                            precheck=precheck)
+                            precheck=precheck, cost_s=SIMULATION_S_PER_SAMPLE * cost)

@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import threading
 from pathlib import Path
 from typing import Any, Sequence
 
 from pydantic import ValidationError
 from sqlalchemy import select
+from sqlalchemy import update as sa_update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from ttw_core.models import get_model_class
@@ -29,8 +32,8 @@ from ..schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, Compa
                                   StudyLoadRequest, VersionIn, VersionOut)
 from .container import Outcome, Services
 from .errors import Conflict, InvalidRequest, NotFound, pydantic_errors
-from .logs import _reparse, summarize
-from .parameters import build_with_effects, validate_effects
+from .logs import load_logs, pack_arrays, parse_limits, summarize
+from .parameters import build_with_effects, plausibility_warnings, validate_effects
 from .results import Task, TaskContext, computation, package_version
 
 #: Parameter aliases of the core (one name sets several fields).
@@ -72,19 +75,32 @@ def _log_rows(session: Session, vehicle: Vehicle, log_ids: Sequence[int] | None)
     return rows
 
 
-def _core_logs(rows: Sequence[TrackLogRow]):
-    return [_reparse(r, r.size_bytes) for r in rows]
-
-
-def _model(version: VehicleVersion):
+def _model(version: Any):
+    """The core model of a version (a VehicleVersion row or a :class:`VersionData`)."""
     cls = get_model_class(version.model)
     params = cls.parameter_class.model_validate(version.parameters)
     return build_with_effects(version.model, params, version.effects or ())
 
 
+class VersionData:
+    """What a computation needs of a version, read before the session closes (no lazy loads later)."""
+
+    def __init__(self, model: str, parameters: dict[str, Any], effects: Sequence[dict[str, Any]], number: int):
+        self.model, self.parameters, self.effects, self.number = model, parameters, list(effects or []), number
+
+    @classmethod
+    def of(cls, row: VehicleVersion) -> "VersionData":
+        return cls(row.model, copy.deepcopy(row.parameters), copy.deepcopy(list(row.effects or [])), row.number)
+
+
+def _n_samples(rows: Sequence[TrackLogRow]) -> int:
+    return int(sum(int((r.summary or {}).get("n_samples", 0)) for r in rows))
+
+
 def _version_out(v: VehicleVersion) -> VersionOut:
     return VersionOut(vehicle_id=v.vehicle_id, number=v.number, model=v.model, parameters=v.parameters,
-                      effects=list(v.effects or []), note=v.note or "", created_at=v.created_at)
+                      effects=list(v.effects or []), note=v.note or "", created_at=v.created_at,
+                      warnings=plausibility_warnings(v.model, v.parameters))
 
 
 def _comparison_out(row: ComparisonRow) -> ComparisonOut:
@@ -100,34 +116,75 @@ def _core_error(exc: Exception, loc: Sequence[str | int]) -> InvalidRequest:
 
 # -- comparisons ------------------------------------------------------------------------------
 
-def _compare(version: VehicleVersion, rows: Sequence[TrackLogRow], calibrate: Sequence[str], channels: Sequence[str]):
+def _compare(version: Any, logs: Sequence[Any], calibrate: Sequence[str], channels: Sequence[str]):
+    """The core comparison (CPU only: no session is open while it runs)."""
     from ttw_core.validation import compare
 
     model = _model(version)
     try:
-        return compare(model, _core_logs(rows), calibrate=list(calibrate), channels=list(channels))
+        return compare(model, list(logs), calibrate=list(calibrate), channels=list(channels))
     except KeyError as exc:
         raise _core_error(exc, ["body", "calibrate"]) from None
     except ValueError as exc:
         raise _core_error(exc, ["body", "log_ids"]) from None
 
 
-def _store_comparison(session: Session, vehicle: Vehicle, number: int, rows: Sequence[TrackLogRow],
+def _store_comparison(session: Session, vehicle_id: int, number: int, log_ids: Sequence[int],
                       calibrate: Sequence[str], cmp_: Any) -> ComparisonRow:
-    row = ComparisonRow(vehicle_id=vehicle.id, version=number, log_ids=sorted(r.id for r in rows),
+    row = ComparisonRow(vehicle_id=vehicle_id, version=number, log_ids=sorted(log_ids),
                         calibrate=list(calibrate), total_error=float(cmp_.total_error), result=_jsonable(cmp_.to_dict()))
     session.add(row)
     return row
 
 
-def run_comparison(session: Session, request: ComparisonRequest) -> ComparisonOut:
-    vehicle = _vehicle(session, request.vehicle_id)
-    version = _version(session, vehicle, request.version)
-    rows = _log_rows(session, vehicle, request.log_ids)
-    cmp_ = _compare(version, rows, request.calibrate, request.channels)
-    row = _store_comparison(session, vehicle, version.number, rows, request.calibrate, cmp_)
-    session.commit()
-    return _comparison_out(row)
+def run_comparison(services: Services, request: ComparisonRequest) -> ComparisonOut | Outcome:
+    """Compare a version with logs: read, close the session, compute, write (a second short
+    transaction). Above ``TTW_SYNC_COMPARISON_SAMPLES`` samples in total it is a job (an Outcome)."""
+    with services.db.session() as session:
+        vehicle = _vehicle(session, request.vehicle_id)
+        version = VersionData.of(_version(session, vehicle, request.version))
+        rows = _log_rows(session, vehicle, request.log_ids)
+        log_ids, n = [r.id for r in rows], _n_samples(rows)
+        if n > services.settings.sync_comparison_samples:
+            inputs = {"vehicle_id": vehicle.id, "version": version.number, "log_ids": log_ids,
+                      "log_sha256": [r.sha256 for r in rows], "effects_enabled": version.effects,
+                      "calibrate": list(request.calibrate), "channels": list(request.channels)}
+            task = Task("comparison", version.model, version.parameters, inputs)
+            return services.execute(session, task, background=True, cost_s=COMPARISON_S_PER_SAMPLE * n)
+    with services.computing():
+        logs = load_logs(services.db, log_ids, services.settings)
+        cmp_ = _compare(version, [logs[i] for i in sorted(log_ids)], request.calibrate, request.channels)
+    return _write_comparison(services.db, request.vehicle_id, version.number, log_ids, request.calibrate, cmp_)
+
+
+#: Run-time estimate of a comparison per sample [s] (issue 12: 59 s for 35 logs of about 6,000 samples).
+COMPARISON_S_PER_SAMPLE = 3e-4
+
+
+def _write_comparison(db: Any, vehicle_id: int, number: int, log_ids: Sequence[int], calibrate: Sequence[str],
+                      cmp_: Any) -> ComparisonOut:
+    with db.session() as session:
+        vehicle = _vehicle(session, vehicle_id)   # deleted meanwhile: 404, nothing written
+        _version(session, vehicle, number)
+        row = _store_comparison(session, vehicle.id, number, log_ids, calibrate, cmp_)
+        session.commit()
+        return _comparison_out(row)
+
+
+@computation("comparison")
+def compute_comparison(task: Task, ctx: TaskContext) -> ComparisonOut:
+    inp = task.inputs
+    if ctx.db is None:
+        raise RuntimeError("a comparison needs the database")
+    version = VersionData(task.model, task.parameters, inp["effects_enabled"], inp["version"])
+    logs = load_logs(ctx.db, inp["log_ids"])
+    missing = [i for i in inp["log_ids"] if i not in logs]
+    if missing:
+        raise InvalidRequest.at(["body", "log_ids"], f"log(s) {missing} were deleted before the comparison ran")
+    ctx.progress(0.05)
+    cmp_ = _compare(version, [logs[i] for i in sorted(inp["log_ids"])], inp["calibrate"], inp["channels"])
+    ctx.progress(0.95)
+    return _write_comparison(ctx.db, inp["vehicle_id"], inp["version"], inp["log_ids"], inp["calibrate"], cmp_)
 
 
 def list_comparisons(session: Session, vehicle_id: int) -> list[ComparisonOut]:
@@ -161,6 +218,9 @@ def submit_diagnosis(session: Session, services: Services, request: DiagnosisReq
               "log_sha256": [r.sha256 for r in rows], "effects_enabled": list(version.effects or []),
               "try_effects": request.effects, "recalibrate": request.recalibrate, "channels": list(request.channels)}
     task = Task("diagnosis", version.model, version.parameters, inputs)
+    key = services.store.key(task)
+    if services.store.lookup(key) is not None and session.get(DiagnosisRow, key) is None:
+        services.store.forget([key])   # its diagnosis row was deleted (another process's stale entry)
     return services.execute(session, task, background=True)
 
 
@@ -174,10 +234,13 @@ def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     did = task.key(package_version())
     with ctx.db.session() as session:
         vehicle = _vehicle(session, inp["vehicle_id"])
-        version = _version(session, vehicle, inp["version"])
+        version = VersionData.of(_version(session, vehicle, inp["version"]))
         rows = _log_rows(session, vehicle, inp["log_ids"])
-        logs = _core_logs(rows)
-        model = _model(version)
+        if [r.sha256 for r in rows] != list(inp["log_sha256"]):
+            raise Conflict("the logs changed since the diagnosis was submitted; submit it again")
+    logs = load_logs(ctx.db, inp["log_ids"])
+    logs = [logs[i] for i in inp["log_ids"]]
+    model = _model(version)
     try:
         diag = diagnose(model, logs, effects=inp["try_effects"], recalibrate=inp["recalibrate"],
                         channels=inp["channels"], progress=lambda f, msg: ctx.progress(f))
@@ -190,14 +253,15 @@ def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     out = DiagnosisOut(id=did, vehicle_id=inp["vehicle_id"], version=inp["version"], log_ids=inp["log_ids"],
                        candidates=candidates, **{k: v for k, v in d.items() if k != "id"})
     with ctx.db.session() as session:
-        vehicle = _vehicle(session, inp["vehicle_id"])
-        rows = _log_rows(session, vehicle, inp["log_ids"])
+        vehicle = _vehicle(session, inp["vehicle_id"])   # deleted meanwhile: the job fails 404, nothing cached
+        _version(session, vehicle, inp["version"])
+        _log_rows(session, vehicle, inp["log_ids"])
         if session.get(DiagnosisRow, did) is None:
             session.add(DiagnosisRow(id=did, vehicle_id=vehicle.id, version=inp["version"], log_ids=inp["log_ids"],
                                      result=out.model_dump(mode="json", exclude={"cached"})))
         # The baseline is this version's comparison against these logs: keep it for the history.
         if not _has_comparison(session, vehicle.id, inp["version"], inp["log_ids"]):
-            _store_comparison(session, vehicle, inp["version"], rows, [], diag.baseline)
+            _store_comparison(session, vehicle.id, inp["version"], inp["log_ids"], [], diag.baseline)
         session.commit()
     return out
 
@@ -216,25 +280,51 @@ def get_diagnosis(session: Session, diagnosis_id: str) -> DiagnosisOut:
     return DiagnosisOut(**data, accepted_candidate=row.accepted_candidate, accepted_version=row.accepted_version)
 
 
-def accept(session: Session, diagnosis_id: str, request: AcceptRequest) -> AcceptOut:
-    row = session.get(DiagnosisRow, diagnosis_id)
-    if row is None:
-        raise NotFound("diagnosis", diagnosis_id)
-    cand = next((c for c in row.result["candidates"] if c["name"] == request.candidate), None)
-    if cand is None:
-        names = [c["name"] for c in row.result["candidates"]]
-        raise InvalidRequest.at(["body", "candidate"], f"no candidate {request.candidate!r} in diagnosis "
-                                                       f"{diagnosis_id}; candidates: {names}")
-    if row.accepted_candidate is not None:
-        raise Conflict(f"diagnosis {diagnosis_id} was already accepted ({row.accepted_candidate!r} -> version "
-                       f"{row.accepted_version})")
-    vehicle = _vehicle(session, row.vehicle_id)
-    if vehicle.version != row.version:
-        raise Conflict(f"the diagnosis was made on version {row.version}, but vehicle {vehicle.id} is now at "
-                       f"version {vehicle.version}; diagnose the current version again")
-    base = _version(session, vehicle, row.version)
+_ACCEPTING: set[str] = set()
+_ACCEPTING_LOCK = threading.Lock()
+
+
+def accept(services: Services, diagnosis_id: str, request: AcceptRequest) -> AcceptOut:
+    """Accept a candidate: version n+1 and its comparison against the diagnosis' logs.
+
+    Read (short session), compute the comparison with no session open, then write in one
+    transaction guarded by conditional updates: the diagnosis must still be unaccepted and the
+    vehicle still at version n. A loser of a race answers 409 saying which of the two moved.
+    Within one process a second accept of a diagnosis being accepted answers 409 at once
+    (without computing the comparison again)."""
+    with _ACCEPTING_LOCK:
+        if diagnosis_id in _ACCEPTING:
+            raise Conflict(f"diagnosis {diagnosis_id} is being accepted by another request right now")
+        _ACCEPTING.add(diagnosis_id)
+    try:
+        return _accept(services, diagnosis_id, request)
+    finally:
+        with _ACCEPTING_LOCK:
+            _ACCEPTING.discard(diagnosis_id)
+
+
+def _accept(services: Services, diagnosis_id: str, request: AcceptRequest) -> AcceptOut:
+    with services.db.session() as session:
+        row = session.get(DiagnosisRow, diagnosis_id)
+        if row is None:
+            raise NotFound("diagnosis", diagnosis_id)
+        cand = next((c for c in row.result["candidates"] if c["name"] == request.candidate), None)
+        if cand is None:
+            names = [c["name"] for c in row.result["candidates"]]
+            raise InvalidRequest.at(["body", "candidate"], f"no candidate {request.candidate!r} in diagnosis "
+                                                           f"{diagnosis_id}; candidates: {names}")
+        if row.accepted_candidate is not None:
+            raise Conflict(f"diagnosis {diagnosis_id} was already accepted ({row.accepted_candidate!r} -> version "
+                           f"{row.accepted_version})")
+        vehicle = _vehicle(session, row.vehicle_id)
+        if vehicle.version != row.version:
+            raise Conflict(f"the diagnosis was made on version {row.version}, but vehicle {vehicle.id} is now at "
+                           f"version {vehicle.version}; diagnose the current version again")
+        base = VersionData.of(_version(session, vehicle, row.version))
+        vehicle_id, model_name, log_ids = vehicle.id, vehicle.model, list(row.log_ids)
+        _log_rows(session, vehicle, log_ids)
     params = copy.deepcopy(base.parameters)
-    effects = [dict(e) for e in (base.effects or [])]
+    effects = [dict(e) for e in base.effects]
     values = {k: v for k, v in cand["values"].items() if v is not None}
     if cand["kind"] == "effect":
         eff_params = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(cand["name"] + ".")}
@@ -247,58 +337,99 @@ def accept(session: Session, diagnosis_id: str, request: AcceptRequest) -> Accep
         note = f"recalibrated {', '.join(values)} from diagnosis {diagnosis_id[:12]}"
     if request.note:
         note += f": {request.note}"
-    number = _new_version(session, vehicle, params, effects, note, loc=["body", "candidate"])
-    new = _version(session, vehicle, number)
-    rows = _log_rows(session, vehicle, row.log_ids)
-    cmp_ = _compare(new, rows, [], ["steer_angle", "tilt_lever_angle"])
-    crow = _store_comparison(session, vehicle, number, rows, [], cmp_)
-    row.accepted_candidate, row.accepted_version = request.candidate, number
-    session.commit()
-    return AcceptOut(diagnosis_id=diagnosis_id, candidate=request.candidate, version=_version_out(new),
-                     comparison=_comparison_out(crow))
+    new = _validated_version(model_name, params, effects, base.number + 1, loc=["body", "candidate"])
+    with services.computing():
+        logs = load_logs(services.db, log_ids, services.settings)
+        cmp_ = _compare(new, [logs[i] for i in sorted(log_ids)], [], ["steer_angle", "tilt_lever_angle"])
+    with services.db.session() as session:
+        n = session.execute(sa_update(DiagnosisRow).where(DiagnosisRow.id == diagnosis_id,
+                                                          DiagnosisRow.accepted_candidate.is_(None))
+                            .values(accepted_candidate=request.candidate, accepted_version=new.number)).rowcount
+        if not n:
+            session.rollback()
+            again = session.get(DiagnosisRow, diagnosis_id)
+            if again is None:
+                raise NotFound("diagnosis", diagnosis_id)
+            raise Conflict(f"diagnosis {diagnosis_id} was accepted by another request meanwhile "
+                           f"({again.accepted_candidate!r} -> version {again.accepted_version})")
+        vrow = _commit_version(session, vehicle_id, base.number, new, note)
+        crow = _store_comparison(session, vehicle_id, new.number, log_ids, [], cmp_)
+        _commit(session, vehicle_id, base.number)
+        return AcceptOut(diagnosis_id=diagnosis_id, candidate=request.candidate, version=_version_out(vrow),
+                         comparison=_comparison_out(crow))
 
 
 # -- versions and history -----------------------------------------------------------------------
 
-def _new_version(session: Session, vehicle: Vehicle, params: dict[str, Any], effects: Sequence[dict[str, Any]],
-                 note: str, *, loc: Sequence[str | int]) -> int:
-    """Validate and add version n+1, making it the vehicle's current one (not committed)."""
-    cls = get_model_class(vehicle.model)
+def _validated_version(model: str, params: dict[str, Any], effects: Sequence[dict[str, Any]], number: int, *,
+                       loc: Sequence[str | int]) -> VersionData:
+    """The validated parameter set and effects of a new version (422 naming the field otherwise)."""
+    cls = get_model_class(model)
     try:
         validated = cls.parameter_class.model_validate(params)
     except ValidationError as exc:
         raise InvalidRequest(pydantic_errors(exc, [*loc, "parameters"])) from None
-    effs = validate_effects(vehicle.model, effects, [*loc, "effects"])
-    number = vehicle.version + 1
-    pj = validated.model_dump(mode="json")
-    session.add(VehicleVersion(vehicle_id=vehicle.id, number=number, model=vehicle.model, parameters=pj,
-                               effects=list(effs), note=note))
-    vehicle.parameters, vehicle.effects, vehicle.version = pj, list(effs), number
-    vehicle.updated_at = utcnow()
-    session.flush()
-    return number
+    effs = validate_effects(model, effects, [*loc, "effects"])
+    return VersionData(model, validated.model_dump(mode="json"), list(effs), number)
 
 
-def create_version(session: Session, vehicle_id: int, data: VersionIn) -> VersionOut:
-    vehicle = _vehicle(session, vehicle_id)
-    params = copy.deepcopy(vehicle.parameters)
+def _commit_version(session: Session, vehicle_id: int, expected: int, new: VersionData, note: str) -> VehicleVersion:
+    """Make ``new`` (number expected + 1) the vehicle's current version, if the vehicle is still at
+    ``expected`` (a conditional UPDATE: of two concurrent writers exactly one wins; not committed)."""
+    n = session.execute(sa_update(Vehicle).where(Vehicle.id == vehicle_id, Vehicle.version == expected)
+                        .values(version=new.number, parameters=new.parameters, effects=list(new.effects),
+                                updated_at=utcnow())).rowcount
+    if not n:
+        session.rollback()
+        now = session.execute(select(Vehicle.version).where(Vehicle.id == vehicle_id)).scalar_one_or_none()
+        if now is None:
+            raise NotFound("vehicle", vehicle_id)
+        raise Conflict(f"vehicle {vehicle_id} moved from version {expected} to version {now} while this request "
+                       f"was being processed; nothing was written: send it again")
+    row = VehicleVersion(vehicle_id=vehicle_id, number=new.number, model=new.model, parameters=new.parameters,
+                         effects=list(new.effects), note=note)
+    session.add(row)
+    return row
+
+
+def _commit(session: Session, vehicle_id: int, expected: int) -> None:
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise Conflict(f"version {expected + 1} of vehicle {vehicle_id} was created by another request meanwhile; "
+                       "nothing was written: send it again") from None
+
+
+def create_version(services: Services, vehicle_id: int, data: VersionIn) -> VersionOut:
+    """Add version n+1 (read, validate, compare with the latest log set with no session open, write)."""
     from ttw_core.params.base import _deep_merge
 
+    with services.db.session() as session:
+        vehicle = _vehicle(session, vehicle_id)
+        current, model_name = vehicle.version, vehicle.model
+        params = copy.deepcopy(vehicle.parameters)
+        effects = copy.deepcopy(list(vehicle.effects or [])) if data.effects is None \
+            else [e.model_dump() for e in data.effects]
+        latest = session.execute(select(ComparisonRow.log_ids).where(ComparisonRow.vehicle_id == vehicle.id)
+                                 .order_by(ComparisonRow.id.desc()).limit(1)).scalar_one_or_none()
+        log_ids = []
+        if latest:
+            log_ids = list(session.execute(select(TrackLogRow.id).where(TrackLogRow.id.in_(list(latest)))).scalars())
     _deep_merge(params, dict(data.parameters))
-    effects = vehicle.effects if data.effects is None else [e.model_dump() for e in data.effects]
-    number = _new_version(session, vehicle, params, effects, data.note or "new version", loc=["body"])
-    # Keep the error history complete: compare the new version with the latest log set compared.
-    latest = session.execute(select(ComparisonRow).where(ComparisonRow.vehicle_id == vehicle.id)
-                             .order_by(ComparisonRow.id.desc()).limit(1)).scalar_one_or_none()
-    new = _version(session, vehicle, number)
-    if latest is not None:
-        rows = [session.get(TrackLogRow, i) for i in latest.log_ids]
-        rows = [r for r in rows if r is not None]
-        if rows:
-            cmp_ = _compare(new, rows, [], ["steer_angle", "tilt_lever_angle"])
-            _store_comparison(session, vehicle, number, rows, [], cmp_)
-    session.commit()
-    return _version_out(new)
+    new = _validated_version(model_name, params, effects, current + 1, loc=["body"])
+    cmp_ = None
+    if log_ids:
+        # Keep the error history complete: compare the new version with the latest log set compared.
+        with services.computing():
+            logs = load_logs(services.db, log_ids, services.settings)
+            cmp_ = _compare(new, [logs[i] for i in sorted(logs)], [], ["steer_angle", "tilt_lever_angle"])
+    with services.db.session() as session:
+        row = _commit_version(session, vehicle_id, current, new, data.note or "new version")
+        if cmp_ is not None:
+            _store_comparison(session, vehicle_id, new.number, sorted(logs), [], cmp_)
+        _commit(session, vehicle_id, current)
+        return _version_out(row)
 
 
 def list_versions(session: Session, vehicle_id: int) -> list[VersionOut]:
@@ -371,12 +502,16 @@ def load_study(session: Session, name: str, request: StudyLoadRequest) -> StudyL
         row = TrackLogRow(name=Path(f["file"]).stem, vehicle_id=vehicle.id, speed_kmh=float(log.speed_kmh),
                           castor_trail_mm=None if log.castor_trail_mm is None else float(log.castor_trail_mm),
                           original_filename=Path(f["file"]).name, format="csv", size_bytes=len(data),
-                          sha256=hashlib.sha256(data).hexdigest(), content=data,
+                          sha256=hashlib.sha256(data).hexdigest(), content=data, arrays=pack_arrays(log),
                           summary=summary.model_dump(mode="json"))
         session.add(row)
         session.flush()
         ids.append(row.id)
-    session.commit()
+    try:
+        session.commit()
+    except IntegrityError:
+        session.rollback()
+        raise Conflict(f"a vehicle named {vname!r} was created by another request meanwhile") from None
     return StudyLoadOut(study=name, vehicle_id=vehicle.id, log_ids=ids)
 
 

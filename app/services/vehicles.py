@@ -5,17 +5,20 @@ from __future__ import annotations
 from sqlalchemy import delete as sa_delete, func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
+from sqlalchemy.orm.exc import StaleDataError
 
 from ..db.models import Comparison, Diagnosis, TrackLog, Vehicle, VehicleVersion
 from ..db.base import utcnow
+from ..schemas.common import PlausibilityWarningOut
 from ..schemas.vehicles import VehicleIn, VehicleOut
 from .errors import Conflict, NotFound
-from .parameters import resolve_parameters, validate_effects
+from .parameters import plausibility_warnings, resolve_parameters, validate_effects
 
 
 def _out(vehicle: Vehicle, log_count: int) -> VehicleOut:
-    out = VehicleOut.model_validate(vehicle)
+    out = VehicleOut.model_validate(vehicle, from_attributes=True)
     out.log_count = log_count
+    out.warnings = [PlausibilityWarningOut(**w) for w in plausibility_warnings(vehicle.model, vehicle.parameters)]
     return out
 
 
@@ -42,12 +45,23 @@ def _check_name(session: Session, name: str, exclude_id: int | None = None) -> N
         raise Conflict(f"a vehicle named {name!r} already exists")
 
 
-def _commit(session: Session, name: str) -> None:
+def _commit(session: Session, name: str, vehicle_id: int | None = None) -> None:
+    """Commit; a unique-name clash or a concurrent change of the same vehicle answers 409 saying which."""
     try:
         session.commit()
+    except StaleDataError:
+        session.rollback()
+        raise Conflict(f"vehicle {vehicle_id} was changed by another request meanwhile; nothing was written: "
+                       "read it again and send the change again") from None
     except IntegrityError:
         session.rollback()
-        raise Conflict(f"a vehicle named {name!r} already exists") from None
+        stmt = select(Vehicle.id).where(Vehicle.name == name)
+        if vehicle_id is not None:
+            stmt = stmt.where(Vehicle.id != vehicle_id)
+        if session.execute(stmt).first() is not None:
+            raise Conflict(f"a vehicle named {name!r} already exists") from None
+        raise Conflict(f"vehicle {vehicle_id} was changed by another request meanwhile (a new version was added); "
+                       "nothing was written: send the change again") from None
 
 
 def create_vehicle(session: Session, data: VehicleIn) -> VehicleOut:
@@ -97,12 +111,15 @@ def replace_vehicle(session: Session, vehicle_id: int, data: VehicleIn) -> Vehic
         session.add(VehicleVersion(vehicle_id=vehicle.id, number=vehicle.version, model=resolved.model,
                                    parameters=resolved.parameters_json, effects=effects, note="replaced (PUT)"))
     vehicle.updated_at = utcnow()
-    _commit(session, data.name)
+    _commit(session, data.name, vehicle_id)
     return _out(vehicle, _log_counts(session, [vehicle_id]).get(vehicle_id, 0))
 
 
-def delete_vehicle(session: Session, vehicle_id: int, *, cascade: bool = False) -> None:
-    """Delete a vehicle. With logs attached: 409, unless ``cascade`` (then its logs go too)."""
+def delete_vehicle(session: Session, vehicle_id: int, *, cascade: bool = False, store=None) -> None:
+    """Delete a vehicle. With logs attached: 409, unless ``cascade`` (then its logs go too).
+
+    Its diagnoses go with it, and so do their cached results (``store``: the ResultStore), so a
+    diagnosis id can never answer for a deleted vehicle."""
     vehicle = _get(session, vehicle_id)
     n_logs = _log_counts(session, [vehicle_id]).get(vehicle_id, 0)
     if n_logs and not cascade:
@@ -111,6 +128,9 @@ def delete_vehicle(session: Session, vehicle_id: int, *, cascade: bool = False) 
         session.execute(sa_delete(TrackLog).where(TrackLog.vehicle_id == vehicle_id))
     # Versions, comparisons and diagnoses belong to the vehicle and go with it.
     session.execute(sa_delete(Comparison).where(Comparison.vehicle_id == vehicle_id))
+    diagnoses = list(session.execute(select(Diagnosis.id).where(Diagnosis.vehicle_id == vehicle_id)).scalars())
     session.execute(sa_delete(Diagnosis).where(Diagnosis.vehicle_id == vehicle_id))
     session.delete(vehicle)
-    session.commit()
+    _commit(session, vehicle.name, vehicle_id)
+    if store is not None:
+        store.forget(diagnoses)

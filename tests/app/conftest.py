@@ -61,7 +61,9 @@ def make_settings(tmp_path: Path, migrated_template: Path) -> Callable[..., Sett
         data_dir = tmp_path / f"data{next(counter)}"
         data_dir.mkdir()
         shutil.copy(migrated_template, data_dir / "ttw.sqlite3")
-        values: dict[str, Any] = {"data_dir": data_dir, "job_workers": 2, "job_heartbeat_s": 0.5}
+        # Jobs run in threads here (tests monkeypatch computations); the real-server tests use processes.
+        values: dict[str, Any] = {"data_dir": data_dir, "job_workers": 2, "job_heartbeat_s": 0.5,
+                                  "job_processes": False}
         values.update(overrides)
         return Settings(**values)
     return make
@@ -121,7 +123,7 @@ def wait_for_job(client: TestClient, url: str, timeout_s: float = 30.0) -> dict[
     deadline = time.monotonic() + timeout_s
     while True:
         body = client.get(url).json()
-        if body["state"] in ("succeeded", "failed") or time.monotonic() > deadline:
+        if body["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > deadline:
             return body
         time.sleep(0.02)
 

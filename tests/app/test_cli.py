@@ -22,9 +22,9 @@ def test_root_locus_table(capsys):
     assert main(["root-locus", "--preset", "ttw_ct29", "--speeds", "5:120:5"]) == 0
     out, err = capsys.readouterr()
     assert "weave f_Hz" in out and "critical speeds" in out
-    assert "left out" in err  # 5 km/h is below the equivalent model's range
+    assert "left out" in err  # 5 and 10 km/h are below the equivalent model's range (12.63 km/h)
     rows = [l for l in out.splitlines() if l.strip() and l.split()[0].replace(".", "").isdigit()]
-    assert len(rows) == 23
+    assert len(rows) == 22
 
 
 def test_root_locus_csv_and_json_files(tmp_path, capsys):
@@ -77,5 +77,5 @@ def test_db_upgrade(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TTW_DATA_DIR", str(tmp_path / "d"))
     assert main(["db", "upgrade"]) == 0
     out = capsys.readouterr().out
-    assert "revision 0002 (head 0002)" in out
+    assert "revision 0003 (head 0003)" in out
     assert (tmp_path / "d" / "ttw.sqlite3").exists()

@@ -67,6 +67,13 @@ METADATA_KEYS = ("speed_kmh", "castor_trail_mm", "name", "notes")
 MIN_SAMPLES = 200
 TIME_STEP_TOLERANCE = 0.01
 DEFAULT_MAX_BYTES = 50 * 2 ** 20
+#: Most columns a CSV header may have, and most samples a log may have (readers' defaults).
+DEFAULT_MAX_COLUMNS = 64
+DEFAULT_MAX_SAMPLES = 5_000_000
+#: Most bytes a .mat file may inflate to, as a multiple of ``max_bytes`` (read_mat's default).
+DEFAULT_INFLATE_FACTOR = 4
+#: Rows converted to floats at a time by :func:`read_csv`.
+CSV_CHUNK_ROWS = 16_384
 
 PathOrBytes = Union[str, os.PathLike, bytes, bytearray, memoryview, BinaryIO]
 
@@ -359,10 +366,46 @@ def _classify_columns(header: list[str], extra_columns: str) -> tuple[int, dict[
 _META_RE = re.compile(r"^#\s*([A-Za-z_]+)\s*[:=]\s*(.*?)\s*$")
 
 
+def _lines(text: str):
+    """The lines of ``text`` one at a time (no list of every line, no StringIO copy of the text)."""
+    pos, end = 0, len(text)
+    while pos < end:
+        j = text.find("\n", pos)
+        if j < 0:
+            j = end
+        yield text[pos:j]
+        pos = j + 1
+
+
+def _float_chunk(cells: list[str], header_name: str, first_row: int, lines: np.ndarray) -> np.ndarray:
+    """Floats of one column's cells (empty -> NaN); LogFormatError naming the first bad cell."""
+    try:
+        return np.array(cells, dtype=float)
+    except ValueError:
+        pass
+    clean = [c.strip().strip('"') or "nan" for c in cells]
+    try:
+        return np.array(clean, dtype=float)
+    except ValueError:
+        for k, c in enumerate(clean):
+            try:
+                float(c)
+            except ValueError:
+                i = first_row + k
+                raise LogFormatError(f"column {header_name!r}, {_where(i, lines)}: {c!r} is not a number",
+                                     field="value", row=i, column=header_name, line=int(lines[i])) from None
+        raise  # pragma: no cover
+
+
 def read_csv(path_or_bytes: PathOrBytes, *, speed_kmh: float | None = None, castor_trail_mm: float | None = None,
              notes: str = "", name: str | None = None, max_bytes: int = DEFAULT_MAX_BYTES,
-             extra_columns: Literal["raise", "ignore"] = "raise") -> TrackLog:
+             extra_columns: Literal["raise", "ignore"] = "raise", max_columns: int = DEFAULT_MAX_COLUMNS,
+             max_samples: int = DEFAULT_MAX_SAMPLES) -> TrackLog:
     """Read a CSV track log (see the module docstring for the format).
+
+    Memory is bounded: lines are read one at a time, only the used columns are kept, and
+    they are converted to floats in chunks of ``CSV_CHUNK_ROWS`` rows into arrays of at most
+    ``max_samples`` samples.
 
     Parameters
     ----------
@@ -374,6 +417,8 @@ def read_csv(path_or_bytes: PathOrBytes, *, speed_kmh: float | None = None, cast
     name : source name (default: argument, ``# name:`` comment, file name).
     max_bytes : size limit [bytes], checked before the file is read.
     extra_columns : ``"raise"`` (default) or ``"ignore"`` unknown columns.
+    max_columns : most columns the header may have (``LogFormatError`` field ``"column"`` above).
+    max_samples : most data rows (``LogFormatError`` field ``"time_s"`` above).
 
     Returns
     -------
@@ -391,13 +436,36 @@ def read_csv(path_or_bytes: PathOrBytes, *, speed_kmh: float | None = None, cast
         line = data[:exc.start].count(b"\n") + 1
         raise LogFormatError(f"{src_name} is not UTF-8 text (byte {exc.start}, line {line})", field="file",
                              line=line) from None
+    del data
     meta: dict[str, list[str]] = {}
     header: list[str] | None = None
     header_line = 0
     delim = ","
-    rows: list[str] = []
-    row_lines: list[int] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    decimal_comma = False
+    used: dict[str, int] = {}
+    signals: dict[str, tuple[int, str]] = {}
+    # Rows are at most the number of line breaks + 1: preallocate (bounded by max_samples).
+    capacity = min(text.count("\n") + 1, max_samples + 1)
+    values: dict[str, np.ndarray] = {}
+    lines = np.empty(capacity, dtype=np.int64)
+    pending: dict[str, list[str]] = {}
+    n = 0          # rows converted
+    n_pending = 0  # rows waiting in `pending`
+    n_cols = 0
+
+    def flush() -> None:
+        nonlocal n, n_pending
+        if not n_pending:
+            return
+        for key, j in used.items():
+            values[key][n:n + n_pending] = _float_chunk(pending[key], header[j], n, lines)
+            pending[key].clear()
+        n += n_pending
+        n_pending = 0
+
+    if "\n" not in text and "\r" in text:
+        text = text.replace("\r", "\n")  # old Mac line ends
+    for lineno, raw in enumerate(_lines(text), start=1):
         s = raw.strip()
         if not s:
             continue
@@ -408,48 +476,44 @@ def read_csv(path_or_bytes: PathOrBytes, *, speed_kmh: float | None = None, cast
             continue
         if header is None:
             delim = ";" if s.count(";") > s.count(",") else ","
+            n_cols = s.count(delim) + 1
+            if n_cols > max_columns:
+                raise LogFormatError(f"{src_name} has {n_cols} columns; the limit is {max_columns}",
+                                     field="column", line=lineno)
             header = [h.strip().strip('"').strip("'").strip() for h in s.split(delim)]
             header_line = lineno
+            i_time, signals = _classify_columns(header, extra_columns)
+            used = {TIME_COLUMN: i_time} | {base: j for base, (j, _) in signals.items()}
+            values = {key: np.empty(capacity) for key in used}
+            pending = {key: [] for key in used}
+            decimal_comma = delim == ";"
             continue
-        rows.append(s)
-        row_lines.append(lineno)
+        row = n + n_pending
+        if row >= max_samples:
+            raise LogFormatError(f"{src_name} has more than {max_samples} data rows (the limit)", field="time_s",
+                                 column=TIME_COLUMN, line=lineno)
+        if decimal_comma and "," in s:
+            s = s.replace(",", ".")
+        parts = s.split(delim)
+        if len(parts) != n_cols:
+            raise LogFormatError(
+                f"line {lineno} has {len(parts)} fields, the header (line {header_line}) has {n_cols}",
+                field="value", row=row, line=lineno)
+        lines[row] = lineno
+        for key, j in used.items():
+            pending[key].append(parts[j])
+        n_pending += 1
+        if n_pending >= CSV_CHUNK_ROWS:
+            flush()
+    del text
     if header is None:
         raise LogFormatError(f"{src_name} has no header row", field="file")
-    i_time, signals = _classify_columns(header, extra_columns)
-    n_cols = len(header)
-    n = len(rows)
+    flush()
     if n < MIN_SAMPLES:
         raise LogFormatError(f"{src_name} has {n} data rows; at least {MIN_SAMPLES} are needed", field="time_s",
                              column=TIME_COLUMN)
-    lines = np.asarray(row_lines)
-    decimal_comma = delim == ";" and any("," in r for r in rows[:50])
-    cells: list[list[str]] = []
-    for i, r in enumerate(rows):
-        if decimal_comma:
-            r = r.replace(",", ".")
-        parts = r.split(delim)
-        if len(parts) != n_cols:
-            raise LogFormatError(
-                f"line {row_lines[i]} has {len(parts)} fields, the header (line {header_line}) has {n_cols}",
-                field="value", row=i, line=row_lines[i])
-        cells.append(parts)
-    columns = list(zip(*cells))
-    used = {TIME_COLUMN: i_time} | {base: j for base, (j, _) in signals.items()}
-    values: dict[str, np.ndarray] = {}
-    for key, j in used.items():
-        col = [c.strip().strip('"') for c in columns[j]]
-        col = [c if c else "nan" for c in col]
-        try:
-            values[key] = np.array(col, dtype=float)
-        except ValueError:
-            for i, c in enumerate(col):
-                try:
-                    float(c)
-                except ValueError:
-                    raise LogFormatError(
-                        f"column {header[j]!r}, {_where(i, lines)}: {c!r} is not a number",
-                        field="value", row=i, column=header[j], line=row_lines[i]) from None
-            raise  # pragma: no cover
+    values = {k: v[:n] for k, v in values.items()}
+    lines = lines[:n]
     t = values.pop(TIME_COLUMN)
     check_time(t, lines=lines)
     meta_speed = meta.get("speed_kmh", [None])[0]
@@ -475,27 +539,39 @@ def _build_log(t: np.ndarray, raw: dict[str, np.ndarray], suffixes: dict[str, st
 
 def read_mat(path_or_bytes: PathOrBytes, *, speed_kmh: float | None = None, castor_trail_mm: float | None = None,
              notes: str = "", name: str | None = None, max_bytes: int = DEFAULT_MAX_BYTES,
-             extra_columns: Literal["raise", "ignore"] = "raise") -> TrackLog:
+             extra_columns: Literal["raise", "ignore"] = "raise", max_columns: int = DEFAULT_MAX_COLUMNS,
+             max_samples: int = DEFAULT_MAX_SAMPLES, max_inflated_bytes: int | None = None) -> TrackLog:
     """Read a MATLAB .mat track log: vectors named like the CSV columns.
 
     Scalars ``speed_kmh`` / ``castor_trail_mm`` and a string ``notes`` in the file
     are used when the arguments are not given. Parameters and errors as
-    :func:`read_csv` (``row`` is the sample index; ``line`` is None).
+    :func:`read_csv` (``row`` is the sample index; ``line`` is None), plus
+    ``max_inflated_bytes`` (default ``DEFAULT_INFLATE_FACTOR * max_bytes``): the file is
+    inspected first (:mod:`ttw_core.io.matfile`) and refused when its variables would inflate
+    past it; only the variables the log uses are inflated.
     """
-    from scipy.io import loadmat  # local: scipy.io is only needed for .mat files
+    from .matfile import MatFileError, inspect_mat, load_mat_variables
 
     data, src_name, _ = _read_source(path_or_bytes, max_bytes, name)
+    limit = DEFAULT_INFLATE_FACTOR * max_bytes if max_inflated_bytes is None else int(max_inflated_bytes)
     try:
-        mat = loadmat(io.BytesIO(data), squeeze_me=False, chars_as_strings=True)
-    except NotImplementedError:
-        raise LogFormatError(f"{src_name} is a MATLAB v7.3 (HDF5) file; save it with save(..., '-v7')",
-                             field="file") from None
-    except Exception as exc:  # scipy raises ValueError/TypeError/... for non-MAT input
-        raise LogFormatError(f"{src_name} is not a readable MAT file: {exc}", field="file") from None
-    variables = {k: v for k, v in mat.items() if not k.startswith("__")}
+        info = inspect_mat(data)
+        header = [v for v in info.names() if not v.startswith("__") and v not in METADATA_KEYS]
+        if len(header) > max_columns:
+            raise LogFormatError(f"{src_name} has {len(header)} variables; the limit is {max_columns}",
+                                 field="column")
+        _, signals = _classify_columns(header, extra_columns)
+        needed = [TIME_COLUMN, *(f"{k}_{u}" for k, (_, u) in signals.items()),
+                  *(k for k in METADATA_KEYS if k in info.names())]
+        for v in info.variables:
+            if v.name in needed and v.shape is not None and max(v.shape, default=0) > max_samples:
+                raise LogFormatError(f"variable {v.name!r} has {max(v.shape)} samples; the limit is {max_samples}",
+                                     field="time_s", column=v.name)
+        variables = load_mat_variables(data, needed, max_inflated_bytes=limit, info=info)
+    except MatFileError as exc:
+        raise LogFormatError(f"{src_name}: {exc}", field="file", column=exc.variable) from None
+    del data
     meta = {k: variables.pop(k) for k in list(variables) if k in METADATA_KEYS}
-    header = list(variables)
-    _, signals = _classify_columns(header, extra_columns)
     vectors: dict[str, np.ndarray] = {}
     for key in [TIME_COLUMN, *signals]:
         col = key if key == TIME_COLUMN else f"{key}_{signals[key][1]}"

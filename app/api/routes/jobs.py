@@ -8,7 +8,7 @@ from fastapi import APIRouter, Path, Query, Response
 
 from ...schemas.common import responses
 from ...schemas.jobs import JobOut, JobPage, JobState
-from ..deps import ServicesDep, SessionDep
+from ..deps import ServicesDep, SessionDep, WriteAccess
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -39,3 +39,13 @@ def list_jobs(session: SessionDep, services: ServicesDep,
 def get_job(job_id: Annotated[str, Path(max_length=64)], session: SessionDep, services: ServicesDep):
     job, body = services.jobs.get(session, job_id)
     return Response(_job_out(job, body), media_type="application/json")
+
+
+@router.delete("/{job_id}", response_model=JobOut, dependencies=[WriteAccess],
+               summary="Cancel a queued or running job (409 when it has finished)",
+               responses=responses(401, 404, 409))
+def cancel_job(job_id: Annotated[str, Path(max_length=64)], session: SessionDep, services: ServicesDep):
+    """The job, now ``cancelled``: a queued job never starts; a running one stops at its next progress
+    report. Jobs are shared by identical requests, so this cancels it for every client waiting on it."""
+    job = services.jobs.cancel(session, job_id)
+    return Response(_job_out(job), media_type="application/json")

@@ -5,9 +5,11 @@ Deleting a log never orphans anything (its cached fits are content-addressed and
 
 from __future__ import annotations
 
+import itertools
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, File, Form, Path, Query, Request, Response, UploadFile, status
+from fastapi.responses import StreamingResponse
 
 from ...schemas.common import MAX_ID, responses
 from ...schemas.jobs import JobAccepted
@@ -53,14 +55,18 @@ def list_logs(session: SessionDep,
 @router.get("/{log_id}", response_model=LogOut, summary="One log; with include_data=true its samples (SI)",
             responses=responses(404, 501))
 def get_log(log_id: LogId, session: SessionDep, services: ServicesDep,
-            include_data: Annotated[bool, Query(description="Include time_s and every channel")] = False):
-    return service.get_log(session, services, log_id, include_data=include_data)
+            include_data: Annotated[bool, Query(description="Include time_s and every channel (streamed)")] = False):
+    if include_data:
+        session.close()
+        first, rest = service.stream_log(services, log_id)
+        return StreamingResponse(itertools.chain([first], rest), media_type="application/json")
+    return service.get_log(session, services, log_id)
 
 
 @router.delete("/{log_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess],
                summary="Delete a log", responses=responses(401, 404))
-def delete_log(log_id: LogId, session: SessionDep):
-    service.delete_log(session, log_id)
+def delete_log(log_id: LogId, session: SessionDep, services: ServicesDep):
+    service.delete_log(session, log_id, store=services.store)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 

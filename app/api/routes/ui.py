@@ -65,8 +65,16 @@ def plotly_js() -> FileResponse:
 
 @router.api_route("/static/{file_path:path}", methods=["GET", "HEAD"])
 def static_file(file_path: Annotated[str, PathParam(max_length=200)]) -> FileResponse:
-    """A file under ``app/static`` (no directory listing, nothing outside it)."""
-    path = (STATIC_DIR / file_path).resolve()
-    if not path.is_relative_to(STATIC_DIR) or not path.is_file() or path.suffix not in MEDIA_TYPES:
-        raise HTTPException(404, f"no static file {file_path!r}")
+    """A file under ``app/static`` (no directory listing, nothing outside it; a NUL byte or any
+    other path the OS refuses is a 404 too)."""
+    missing = HTTPException(404, f"no static file {file_path!r}")
+    if "\x00" in file_path:
+        raise missing
+    try:
+        path = (STATIC_DIR / file_path).resolve()
+        ok = path.is_relative_to(STATIC_DIR) and path.is_file() and path.suffix in MEDIA_TYPES
+    except (OSError, ValueError):
+        raise missing from None
+    if not ok:
+        raise missing
     return FileResponse(path, media_type=MEDIA_TYPES[path.suffix], headers={"Cache-Control": STATIC_CACHE})

@@ -31,10 +31,13 @@ def list_effects():
 
 
 @router.post("/comparisons", response_model=ComparisonOut, status_code=status.HTTP_201_CREATED,
-             dependencies=[WriteAccess], summary="Compare a vehicle version with track logs (stored)",
-             responses=responses(401, 404))
-def create_comparison(data: ComparisonRequest, session: SessionDep, response: Response):
-    out = service.run_comparison(session, data)
+             dependencies=[WriteAccess],
+             summary="Compare a vehicle version with track logs (stored; a job above TTW_SYNC_COMPARISON_SAMPLES)",
+             responses=responses(401, 404, extra={202: {"model": JobAccepted, "description": "Accepted as a job"}}))
+def create_comparison(request: Request, data: ComparisonRequest, services: ServicesDep, response: Response):
+    out = service.run_comparison(services, data)
+    if not isinstance(out, ComparisonOut):
+        return outcome_response(request, out)
     response.headers["Location"] = f"/api/v1/comparisons/{out.id}"
     return out
 
@@ -70,15 +73,15 @@ def get_diagnosis(diagnosis_id: DiagnosisId, session: SessionDep):
              dependencies=[WriteAccess],
              summary="Accept a candidate: a new vehicle version and its comparison against the same logs",
              responses=responses(401, 404, 409))
-def accept_candidate(diagnosis_id: DiagnosisId, data: AcceptRequest, session: SessionDep):
-    return service.accept(session, diagnosis_id, data)
+def accept_candidate(diagnosis_id: DiagnosisId, data: AcceptRequest, services: ServicesDep):
+    return service.accept(services, diagnosis_id, data)
 
 
 @router.post("/vehicles/{vehicle_id}/versions", response_model=VersionOut, status_code=status.HTTP_201_CREATED,
              dependencies=[WriteAccess], summary="Add a version (effects and/or parameter changes)",
-             responses=responses(401, 404))
-def create_version(vehicle_id: VehicleId, data: VersionIn, session: SessionDep):
-    return service.create_version(session, vehicle_id, data)
+             responses=responses(401, 404, 409))
+def create_version(vehicle_id: VehicleId, data: VersionIn, services: ServicesDep):
+    return service.create_version(services, vehicle_id, data)
 
 
 @router.get("/vehicles/{vehicle_id}/versions", response_model=list[VersionOut], summary="Versions of a vehicle",

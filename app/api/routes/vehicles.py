@@ -10,7 +10,7 @@ from fastapi import APIRouter, Path, Query, Response, status
 from ...schemas.common import MAX_ID, responses
 from ...schemas.vehicles import VehicleIn, VehicleOut, VehiclePage
 from ...services import vehicles as service
-from ..deps import SessionDep, WriteAccess
+from ..deps import ServicesDep, SessionDep, WriteAccess
 
 router = APIRouter(prefix="/vehicles", tags=["vehicles"])
 
@@ -40,7 +40,8 @@ def get_vehicle(vehicle_id: VehicleId, session: SessionDep):
 
 
 @router.put("/{vehicle_id}", response_model=VehicleOut, dependencies=[WriteAccess],
-            summary="Replace a vehicle", responses=responses(401, 404, 409, 413))
+            summary="Replace a vehicle (409 if it changed meanwhile or the name is taken)",
+            responses=responses(401, 404, 409, 413))
 def replace_vehicle(vehicle_id: VehicleId, data: VehicleIn, session: SessionDep):
     return service.replace_vehicle(session, vehicle_id, data)
 
@@ -48,7 +49,7 @@ def replace_vehicle(vehicle_id: VehicleId, data: VehicleIn, session: SessionDep)
 @router.delete("/{vehicle_id}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess],
                summary="Delete a vehicle (409 if it has logs, unless cascade=true)",
                responses=responses(401, 404, 409))
-def delete_vehicle(vehicle_id: VehicleId, session: SessionDep,
+def delete_vehicle(vehicle_id: VehicleId, session: SessionDep, services: ServicesDep,
                    cascade: Annotated[bool, Query(description="Also delete the vehicle's track logs")] = False):
-    service.delete_vehicle(session, vehicle_id, cascade=cascade)
+    service.delete_vehicle(session, vehicle_id, cascade=cascade, store=services.store)
     return Response(status_code=status.HTTP_204_NO_CONTENT)

@@ -5,7 +5,8 @@
 //   and the job's result is returned (or its error thrown as the ApiError the synchronous call would give).
 // * capabilities() reads /openapi.json once: which endpoints this server has (the validation loop
 //   lands later; views ask `has("post", "/diagnoses")` and explain what is missing).
-// * A bearer token (TTW_API_TOKEN on the server) is asked for on the first 401 and kept for the tab.
+// * A bearer token (TTW_API_TOKEN on the server) is asked for on the first 401 and kept for the tab;
+//   it goes with every request (reads need it too when the server has TTW_API_TOKEN_READS=true).
 
 export const API = document.body.dataset.api || "/api/v1";
 
@@ -62,7 +63,8 @@ async function raw(method, path, { json, form, query } = {}) {
   } else if (form !== undefined) {
     body = form;
   }
-  if (token && method !== "GET") headers.Authorization = `Bearer ${token}`;
+  // Every method: with TTW_API_TOKEN_READS the server wants the token on reads too.
+  if (token) headers.Authorization = `Bearer ${token}`;
   let response;
   try {
     response = await fetch(url(path, query), { method, headers, body });
@@ -86,7 +88,7 @@ export async function waitForJob(statusUrl, progress) {
     const job = r.data;
     if (progress) progress(job.progress ?? 0, job.state, job);
     if (job.state === "succeeded") return job.result;
-    if (job.state === "failed") {
+    if (job.state === "failed" || job.state === "cancelled") {
       const e = job.error || {};
       throw new ApiError(e.status_code || 500, e.detail ?? "job failed", statusUrl);
     }

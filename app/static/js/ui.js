@@ -120,10 +120,13 @@ export function table(header, rows, { className = "data", title } = {}) {
   return el("table", { class: className, title }, thead, tbody);
 }
 
-function csvCell(v) {
+/** One CSV cell. Text that a spreadsheet would run as a formula (first character = + - @, tab or CR:
+ * vehicle and log names may start so) gets a leading apostrophe; numbers are written as numbers. */
+export function csvCell(v) {
   if (v === null || v === undefined || (typeof v === "number" && !Number.isFinite(v))) return "";
-  const s = String(v);
-  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+  let s = String(v);
+  if (typeof v !== "number" && /^[=+\-@\t\r]/.test(s)) s = `'${s}`;
+  return /[",\n\r]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
 }
 
 export function toCsv(header, rows) {

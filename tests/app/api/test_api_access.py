@@ -23,10 +23,15 @@ def test_writes_need_the_token_when_set(token_client):
 
 
 def test_auth_is_checked_before_the_body(token_client):
+    """401, never 422 or 413, for an unauthenticated write: the token is checked before the body is read."""
     r = token_client.post(f"{API}/vehicles", json={"nonsense": True})
-    assert r.status_code in (401, 422)
+    assert r.status_code == 401
     r = token_client.post(f"{API}/vehicles", content=b"{not json", headers={"content-type": "application/json"})
-    assert r.status_code in (401, 422)
+    assert r.status_code == 401
+    r = token_client.post(f"{API}/vehicles", content=b"[" * 10_000, headers={"content-type": "application/json"})
+    assert r.status_code == 401
+    r = token_client.post(f"{API}/vehicles", content=b"{not json", headers={**AUTH, "content-type": "application/json"})
+    assert r.status_code == 422
 
 
 def test_reads_stay_open(token_client):

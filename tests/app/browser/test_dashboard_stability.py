@@ -24,7 +24,7 @@ def test_root_locus_of_ttw_ct29_shows_weave_and_wobble_and_overlays(dash):
     assert "Frequency" in lay["yaxis"]["title"]["text"] and "[Hz]" in lay["yaxis"]["title"]["text"]
     weave = next(t for t in traces if t["meta"]["mode"] == "weave")
     wobble = next(t for t in traces if t["meta"]["mode"] == "wobble")
-    assert weave["n"] == 45  # 10, 12.5, ..., 120 km/h: one marker per speed
+    assert weave["n"] == 43  # 15, 17.5, ..., 120 km/h: one marker per speed
     assert weave["colour"] != wobble["colour"]
     assert "16.94" in dash.text("#rl-critical") and "weave" in dash.text("#rl-critical")
 
@@ -62,9 +62,9 @@ def test_a_long_sweep_runs_as_a_job_with_a_progress_bar(dash):
     page = dash.page
     dash.open("root-locus", preset="ttw_ct15")
     dash.wait_plot("#rl-plot")
-    page.fill("#rl-step", "0.04")  # 10-120 km/h: 2751 speeds
+    page.fill("#rl-step", "0.04")  # 15-120 km/h: 2626 speeds
     page.click("#rl-run")
-    dash.wait_plot("#rl-plot", predicate="d.data[0].x.length === 2751")
+    dash.wait_plot("#rl-plot", predicate="d.data[0].x.length === 2626")
     assert page.locator("#rl-progress").get_attribute("data-job") == "1"
     assert page.locator("#rl-progress").is_hidden()
 

@@ -55,3 +55,47 @@ def test_the_app_upgrades_an_empty_database_at_start(make_client, tmp_path):
     client = make_client(Settings(data_dir=data))
     assert (data / "ttw.sqlite3").exists()
     assert client.get("/api/v1/vehicles").json() == {"items": [], "total": 0}
+
+
+def test_0003_keeps_every_row_and_stops_id_reuse(tmp_path):
+    """Rebuilding the tables for AUTOINCREMENT must not cascade: versions, logs and comparisons of
+    existing vehicles survive the upgrade, and a deleted id is not handed out again afterwards."""
+    from sqlalchemy import text
+
+    db = create_database(f"sqlite:///{tmp_path / 'm.sqlite3'}")
+    migrate.upgrade(db.engine, "0002")
+    with db.engine.begin() as conn:
+        for vid in (1, 2, 3):
+            conn.execute(text("INSERT INTO vehicles (id, name, model, preset, overrides, parameters, effects, version, "
+                              "created_at, updated_at) VALUES (:i, :n, 'sharp71_equivalent', NULL, '{}', '{}', '[]', 1, "
+                              "'2026-01-01 00:00:00', '2026-01-01 00:00:00')"), {"i": vid, "n": f"v{vid}"})
+            conn.execute(text("INSERT INTO vehicle_versions (vehicle_id, number, model, parameters, effects, note, "
+                              "created_at) VALUES (:i, 1, 'sharp71_equivalent', '{}', '[]', '', '2026-01-01 00:00:00')"),
+                         {"i": vid})
+        conn.execute(text("INSERT INTO track_logs (id, name, vehicle_id, speed_kmh, format, size_bytes, sha256, content, "
+                          "summary, created_at) VALUES (7, 'l', 2, 60, 'csv', 1, 'ab', x'00', '{}', "
+                          "'2026-01-01 00:00:00')"))
+        conn.execute(text("DELETE FROM vehicles WHERE id = 3"))   # cascades its version (foreign keys on)
+    migrate.upgrade(db.engine)
+    with db.engine.begin() as conn:
+        assert conn.execute(text("SELECT count(*) FROM vehicle_versions")).scalar() == 2
+        assert conn.execute(text("SELECT vehicle_id FROM track_logs")).scalar() == 2
+        assert conn.execute(text("PRAGMA foreign_keys")).scalar() == 1
+        assert "AUTOINCREMENT" in conn.execute(text("SELECT sql FROM sqlite_master WHERE name = 'vehicles'")).scalar()
+        conn.execute(text("DELETE FROM vehicle_versions WHERE vehicle_id = 2"))
+        conn.execute(text("DELETE FROM track_logs"))
+        conn.execute(text("DELETE FROM vehicles WHERE id = 2"))
+        conn.execute(text("INSERT INTO vehicles (name, model, overrides, parameters, effects, version, created_at, "
+                          "updated_at) VALUES ('new', 'm', '{}', '{}', '[]', 1, '2026-01-01 00:00:00', "
+                          "'2026-01-01 00:00:00')"))
+        assert conn.execute(text("SELECT id FROM vehicles WHERE name = 'new'")).scalar() == 3
+    migrate.downgrade(db.engine, "0002")
+    migrate.upgrade(db.engine)
+    assert _diff(db.engine) == []
+    db.dispose()
+
+
+def test_the_pool_is_sized_from_the_workers(make_client):
+    client = make_client(request_threads=12, job_workers=3, short_job_workers=2)
+    pool = client.app.state.services.db.engine.pool
+    assert pool.size() == 12 + 3 + 2 + 4

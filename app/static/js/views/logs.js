@@ -118,7 +118,7 @@ function modelSpec(log) {
 
 function modelSpeeds(v) {
   const out = new Set([Number(v.toFixed(6))]);
-  for (let s = 10; s <= Math.max(120, v + 10); s += 5) out.add(s);
+  for (let s = 15; s <= Math.max(120, v + 10); s += 5) out.add(s);  // above every preset's lowest defined speed
   return [...out].sort((a, b) => a - b);
 }
 

@@ -88,12 +88,34 @@ function leafRow(root, name, schema, path) {
     el("td", { class: "unit", text: unitOf(schema) }));
 }
 
+/** A map-valued parameter (e.g. ``uncertainty``: name -> standard deviation) shown read-only as
+ * JSON: it is not a number to edit, and it is never sent back as an edit. */
+function mapRow(name, schema, path) {
+  const value = getPath(state.base, path);
+  const text = value && Object.keys(value).length ? JSON.stringify(value) : "none";
+  return el("tr", { class: "map", title: schema.description || "", dataset: { path: path.join("."), loc: ["parameters", ...path].join(".") } },
+    el("td", { class: "name" }, el("code", { text: name })),
+    el("td", { class: "sym", text: "" }),
+    el("td", { class: "value" }, el("code", { text })),
+    el("td", { class: "unit", text: "read-only" }));
+}
+
+/** The API's plausibility warnings of a stored vehicle (possible but unusual values), next to the form. */
+function showWarnings(v) {
+  const box = $("#vehicle-warnings");
+  const items = (v && v.warnings) || [];
+  box.hidden = !items.length;
+  box.replaceChildren(...(items.length ? [el("strong", { text: "Unusual values" }),
+    el("ul", {}, items.map((w) => el("li", { text: `${w.message} (${(w.fields || []).join(", ")})` })))] : []));
+}
+
 function group(root, title, props, path, open) {
   const leaves = [];
   const nested = [];
   for (const [name, raw] of Object.entries(props)) {
     const schema = resolveRef(root, raw);
     if (schema && schema.properties) nested.push([name, schema]);
+    else if (schema && ["object", "array"].includes(leafType(schema))) leaves.push(mapRow(name, schema, [...path, name]));
     else leaves.push(leafRow(root, name, raw, [...path, name]));
   }
   const body = el("table", { class: "params" }, el("tbody", {}, leaves));
@@ -125,6 +147,7 @@ async function build() {
              ["logs", String(v.log_count)], ["updated", new Date(v.updated_at).toLocaleString()]] : []),
   ];
   $("#vehicle-info").replaceChildren(...items.flatMap(([k, val]) => [el("dt", { text: k }), el("dd", { text: val })]));
+  showWarnings(v);
   $("#vehicle-name").value = v ? v.name : `${p ? p.name : info.name} (mine)`;
   $("#vehicle-save").disabled = !v;
   $("#vehicle-save-version").disabled = !v;

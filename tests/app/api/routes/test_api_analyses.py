@@ -10,19 +10,20 @@ MS = f"{API}/analyses/mode-shapes"
 
 
 def test_root_locus_of_a_preset(client):
-    r = client.post(RL, json={"preset": "ttw_ct29", "speeds_kmh": {"start": 10, "stop": 120, "step": 5}})
+    # 15 km/h: the quasi-static lag form of ttw_ct29 is defined above 12.63 km/h.
+    r = client.post(RL, json={"preset": "ttw_ct29", "speeds_kmh": {"start": 15, "stop": 120, "step": 5}})
     assert r.status_code == 200, r.text
     body = r.json()
     assert body["cached"] is False and body["model"] == "sharp71_equivalent"
-    assert body["speeds_kmh"][0] == 10 and body["speeds_kmh"][-1] == 120 and len(body["speeds_kmh"]) == 23
+    assert body["speeds_kmh"][0] == 15 and body["speeds_kmh"][-1] == 120 and len(body["speeds_kmh"]) == 22
     labels = [m["label"] for m in body["modes"]]
     assert "weave" in labels and "wobble" in labels
     for mode in body["modes"]:
         assert len(mode["eigenvalues"]) == len(body["speeds_kmh"]) == len(mode["frequency_hz"])
         assert all(z["im"] >= 0 for z in mode["eigenvalues"])
     for c in body["critical_speeds"]:
-        assert 10 <= c["speed_kmh"] <= 120 and c["direction"] in ("destabilising", "stabilising")
-    assert len(body["quasi_static_trusted"]) == 23
+        assert 15 <= c["speed_kmh"] <= 120 and c["direction"] in ("destabilising", "stabilising")
+    assert len(body["quasi_static_trusted"]) == 22
 
 
 def test_root_locus_agrees_with_the_core(client):
@@ -149,14 +150,14 @@ def test_mode_shapes_invalid_speed(client):
 
 def test_long_sweep_becomes_a_job(make_client, count_core_calls):
     client = make_client(sync_speeds_limit=10)
-    req = {"preset": "ttw_ct29", "speeds_kmh": {"start": 10, "stop": 120, "step": 1}}
+    req = {"preset": "ttw_ct29", "speeds_kmh": {"start": 15, "stop": 120, "step": 1}}
     r = client.post(RL, json=req)
     assert r.status_code == 202, r.text
     accepted = r.json()
     assert accepted["state"] == "queued" and r.headers["location"] == accepted["status_url"]
     job = wait_for_job(client, accepted["status_url"])
     assert job["state"] == "succeeded" and job["progress"] == 1.0, job
-    assert len(job["result"]["speeds_kmh"]) == 111
+    assert len(job["result"]["speeds_kmh"]) == 106
     # Now stored: the same request answers 200 from the cache, no new job, no new computation.
     again = client.post(RL, json=req)
     assert again.status_code == 200 and again.json()["cached"] is True
