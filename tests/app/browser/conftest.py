@@ -6,8 +6,9 @@
 * ``browser``: Debian's ``/usr/bin/chromium`` (``TTW_CHROMIUM`` overrides) driven by playwright; the
   tests skip, saying why, when it or playwright is missing (CI installs both).
 * ``page``: a fresh 1280x800 context per test; uncaught page errors fail the test.
-* ``shot(page, name)``: a screenshot in ``docs/screenshots/<name>.png`` (``TTW_SCREENSHOT_DIR`` overrides),
-  the README's pictures.
+* ``shot(page, name)``: a screenshot; the README's pictures in ``docs/screenshots/<name>.png`` only when
+  ``TTW_WRITE_SCREENSHOTS=1`` (``python scripts/screenshots.py``), otherwise in a temporary folder, so a test
+  run never modifies tracked files (``TTW_SCREENSHOT_DIR`` overrides both).
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 CHROMIUM = Path(os.environ.get("TTW_CHROMIUM", "/usr/bin/chromium"))
-SCREENSHOTS = Path(os.environ.get("TTW_SCREENSHOT_DIR", ROOT / "docs" / "screenshots"))
+if os.environ.get("TTW_SCREENSHOT_DIR"):
+    SCREENSHOTS = Path(os.environ["TTW_SCREENSHOT_DIR"])
+elif os.environ.get("TTW_WRITE_SCREENSHOTS") == "1":
+    SCREENSHOTS = ROOT / "docs" / "screenshots"
+else:
+    import tempfile
+    SCREENSHOTS = Path(tempfile.gettempdir()) / f"ttw-screenshots-{os.getpid()}"
 CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 VIEWPORT = {"width": 1280, "height": 800}
@@ -197,7 +204,7 @@ class Dashboard:
         return self.page.inner_text(selector)
 
     def shot(self, name: str) -> Path:
-        """A screenshot of the viewport in ``docs/screenshots/<name>.png``."""
+        """A screenshot of the viewport as ``<name>.png`` in :data:`SCREENSHOTS`."""
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         path = SCREENSHOTS / f"{name}.png"
         self.page.wait_for_timeout(400)  # let plotly finish drawing

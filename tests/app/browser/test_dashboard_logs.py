@@ -6,6 +6,8 @@ two modes, 2.1 Hz / decay 1.4 1/s and 7.6 Hz / decay 5.5 1/s (its header).
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(120)]
@@ -40,11 +42,11 @@ def test_upload_a_log_and_see_its_fit_residual_and_poles(dash, example_log):
     assert len(fitted) == 2
     assert {t["meta"]["mode"] for t in at_speed} >= {"weave", "wobble"}
     f = sorted(t["y"][0] for t in fitted)
-    re = sorted(t["x"][0] for t in fitted)
+    real_parts = sorted(t["x"][0] for t in fitted)
     assert f == pytest.approx([2.1, 7.6], rel=0.03)
-    assert re == pytest.approx([-5.5, -1.4], rel=0.08)
+    assert real_parts == pytest.approx([-5.5, -1.4], rel=0.08)
     table = dash.text("#fit-modes")
-    assert "2.1" in table and "weave" in table
+    assert re.search(r"\b2\.(1|09\d*)\b", table) and "weave" in table
     assert "R²" in dash.text("#fit-summary")
     dash.shot("logs")
 

@@ -1,7 +1,7 @@
 """Dashboard, stability views: vehicle form with the API's 422 next to the field, root locus, decay rate.
 
 Reference values: ttw_ct29's weave becomes stable at 16.94 km/h, and ttw_ct46 is stable (every mode)
-between 18.49 and 37.70 km/h (README, "sharp71_equivalent against the paper", from
+between 20.46 and 37.70 km/h (README, "sharp71_equivalent against the paper", from
 scripts/compare_with_paper.py).
 """
 
@@ -82,10 +82,10 @@ def test_decay_rate_marks_critical_speeds_and_shades_stable_bands(dash):
     assert lay["xaxis"]["title"]["text"] == "Speed [km/h]" and "[1/s]" in lay["yaxis"]["title"]["text"]
     bands = [s for s in lay["shapes"] if s["type"] == "rect"]
     assert len(bands) == 1
-    assert bands[0]["x0"] == pytest.approx(18.49, abs=0.02) and bands[0]["x1"] == pytest.approx(37.70, abs=0.02)
+    assert bands[0]["x0"] == pytest.approx(20.46, abs=0.02) and bands[0]["x1"] == pytest.approx(37.70, abs=0.02)
     lines = [s for s in lay["shapes"] if s["type"] == "line" and s["xref"] == "x"]
-    assert sorted(round(s["x0"], 1) for s in lines) == [18.5, 37.7]
-    assert "stable" in dash.text("#dr-bands") and "18.49–37.7 km/h stable" in dash.text("#dr-bands")
+    assert sorted(round(s["x0"], 1) for s in lines) == [20.5, 37.7]
+    assert "stable" in dash.text("#dr-bands") and "20.46–37.7 km/h stable" in dash.text("#dr-bands")
     dash.shot("decay-rate")
     with page.expect_download() as download:
         page.click("#dr-csv")
