@@ -4,6 +4,18 @@ Run standalone::
 
     python bench/bench_fitting.py            # 100 noise seeds per case
     python bench/bench_fitting.py --seeds 30 # quicker
+    python bench/bench_fitting.py --realistic 54 --seeds 0   # only the realistic-log case
+
+The realistic-log case (``--realistic N``, default 54) uses the generator of the
+tests (``tests/core/fitting/realistic_logs.py``: the sharp71 truth by DOP853, an
+unknown hit, offset, drift, 12-bit quantisation, 1.5 % white noise, the capsize
+creep, no torque channel; 30-100 km/h over the three trails). Ours is the fully
+automatic ``fit_log`` (window, order, real terms, noise model, delta and phi_l
+jointly); the peer is ``curve_fit`` of two damped modes plus a drift from an FFT
+guess on each channel, on *our* automatic window (a help the peer would not have
+alone), weave taken from the channel where it matches best. Success: weave and
+wobble both resolved within 5 % (frequency) and 20 % (decay rate) of the truth's
+eigenvalues.
 
 The peer is ``scipy.optimize.curve_fit`` (MINPACK Levenberg-Marquardt, numerical
 Jacobian) of the same model - K damped cosines ``A e^{-sigma t} cos(2 pi f t + phi)``
@@ -348,13 +360,60 @@ def timed(fn, repeat):
     return out, best
 
 
+def realistic(n_logs: int, noise: str = "white") -> None:
+    """Success rate and time per log on the realistic generator, ours against the peer."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core" / "fitting"))
+    from realistic_logs import log_set, mode_error
+    from ttw_core.fitting import fit_log
+
+    def ok(pairs, truth):
+        good = []
+        for pole in (truth.weave, truth.wobble):
+            f = pole.imag / (2 * math.pi)
+            near = [p for p in pairs if abs(p[0] - f) < 0.3 * f]
+            if not near:
+                return False
+            ef, es = mode_error(*min(near, key=lambda p: abs(p[0] - f)), pole)
+            good.append(ef <= 0.05 and es <= 0.20)
+        return all(good)
+
+    logs = log_set(n_logs, seed=0, noise=noise)
+    ours_ok = peer_ok = 0
+    ours_t, peer_t = [], []
+    for log, truth in logs:
+        t0 = time.perf_counter()
+        fit = fit_log(log)
+        ours_t.append(time.perf_counter() - t0)
+        ours_ok += fit.converged and ok([(m.frequency_hz, m.decay_rate_per_s) for m in fit.resolved_modes], truth)
+        sel = (log.time_s >= fit.window[0] - 1e-9) & (log.time_s <= fit.window[1] + 1e-9)
+        tau = log.time_s[sel] - log.time_s[sel][0]
+        t0 = time.perf_counter()
+        pairs = []
+        for name in ("steer_angle", "tilt_lever_angle"):
+            r = peer_fit(tau, log.channels[name][sel], 2, 2)
+            if r is not None:
+                pairs += list(r[0])
+        peer_t.append(time.perf_counter() - t0)
+        peer_ok += ok(pairs, truth)
+    print(f"realistic logs ({n_logs}, {noise} noise, 30-100 km/h, ttw_ct15/29/46): "
+          f"ours {ours_ok}/{n_logs} = {ours_ok / n_logs:.0%} in {np.median(ours_t) * 1e3:.0f} ms/log (median); "
+          f"curve_fit from an FFT guess {peer_ok}/{n_logs} = {peer_ok / n_logs:.0%} in "
+          f"{np.median(peer_t) * 1e3:.0f} ms/log (both channels)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=100, help="noise seeds per case (default 100)")
     ap.add_argument("--repeat", type=int, default=3, help="timing: best of this many runs per fit (default 3)")
+    ap.add_argument("--realistic", type=int, default=54, help="realistic logs (default 54; 0 skips)")
     args = ap.parse_args(argv)
     n_seeds = args.seeds
     repeat = args.repeat
+    if args.realistic:
+        realistic(args.realistic, "white")
+        realistic(args.realistic, "ar1")
+    if n_seeds <= 0:
+        return
     cases = build_cases()
     imp_truth = impulse_truth(_impulse_window()[0])
     t5 = np.arange(5000) * DT

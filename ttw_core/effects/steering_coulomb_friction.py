@@ -21,7 +21,9 @@ class SteeringCoulombFriction(Effect):
         "Dry friction in the steering line (ball joints, bearings): a torque of constant magnitude opposing the "
         "steer rate, T = -T_c * tanh(delta_dot / w_reg), with the sign function regularised over a steer rate "
         "w_reg (tanh reaches 0.76 T_c at delta_dot = w_reg; a smaller w_reg is closer to ideal Coulomb "
-        "friction and makes the ODE stiffer). NONLINEAR: it decays oscillations linearly in time (constant "
+        "friction and makes the ODE stiffer). w_reg is not only numerics: a real steering's behaviour at "
+        "small rates (pre-sliding, stiction) is not a tanh, and the width that fits it best is a property of "
+        "the steering, so it is a fittable parameter. NONLINEAR: it decays oscillations linearly in time (constant "
         "amplitude loss per cycle, 4 T_c / k_eff), unlike viscous damping whose decay is exponential - the paper "
         "(Sect. 5, Fig. 15) notes that its pure viscous c_delta cannot represent the real dissipation. It acts "
         "in the nonlinear path (model.nonlinear_system(V).rhs) only. By default it has NO linear contribution "
@@ -36,7 +38,8 @@ class SteeringCoulombFriction(Effect):
                   "Coulomb friction torque T_c on the steering axis", source="assumption"),
         Parameter("regularisation_rate_radps", "rad/s", 0.01, 0.0, 10.0,
                   "Steer rate w_reg over which sign(delta_dot) is smoothed (tanh)", lower_inclusive=False,
-                  source="numerical choice", fittable=False),
+                  source="assumption about the friction law near zero steer rate (pre-sliding, stiction); "
+                         "the validation loop fits it with the torque"),
         Parameter("equivalent_rate_amplitude_radps", "rad/s", None, 0.0, 1e3,
                   "Steer-rate amplitude A of the describing-function viscous equivalent used in the linear path "
                   "(None: no linear contribution)", lower_inclusive=False, fittable=False),

@@ -1,15 +1,20 @@
 """The Eq. 9 fit: decaying exponentials fitted to a free decay (Amati et al. 2011, Sect. 5, Figs. 14-15).
 
-Modules: :mod:`.basis` (the model as a separable basis), :mod:`.pencil`
-(matrix-pencil starting values), :mod:`.varpro` (variable-projection least
-squares), :mod:`.whiteness` (Ljung-Box), :mod:`.result` (frozen results),
-:mod:`.eq9` (:func:`fit_decay`, :func:`fit_log`).
+Modules: :mod:`.window` (the hit, the free-decay window, window checks),
+:mod:`.basis` (the model as a separable basis), :mod:`.pencil` (matrix-pencil
+starting values), :mod:`.varpro` (variable-projection least squares),
+:mod:`.noise` (AR noise model, prewhitening, effective sample size),
+:mod:`.whiteness` (Ljung-Box), :mod:`.result` (frozen results), :mod:`.eq9`
+(:func:`fit_decay`, :func:`fit_log`).
 """
 
 from .eq9 import RESOLUTION_RULES, fit_decay, fit_log
+from .noise import ARNoise
 from .result import FitResult, ModeEstimate, OrderCandidate, OrderSelection, RealTermEstimate, WhitenessTest
+from .window import DecayWindow, ImpulseInfo, decay_window, detect_impulse, free_decay_window
 
 __all__ = [
     "fit_decay", "fit_log", "FitResult", "ModeEstimate", "RealTermEstimate", "OrderSelection", "OrderCandidate",
-    "WhitenessTest", "RESOLUTION_RULES",
+    "WhitenessTest", "RESOLUTION_RULES", "ARNoise", "DecayWindow", "ImpulseInfo", "decay_window",
+    "detect_impulse", "free_decay_window",
 ]

@@ -137,15 +137,14 @@ def model_derivatives(Phi: np.ndarray, L: np.ndarray, spec: ModelSpec, tau: np.n
     K, R = spec.n_modes, spec.n_real
     n, C = Phi.shape[0], L.shape[1]
     D = np.empty((n, spec.n_nonlinear, C))
-    t = tau[:, None]
-    for k in range(K):
-        c, s = Phi[:, 2 * k:2 * k + 1], Phi[:, 2 * k + 1:2 * k + 2]
-        a, b = L[2 * k:2 * k + 1, :], L[2 * k + 1:2 * k + 2, :]
-        D[:, 2 * k, :] = -t * (c * a + s * b)
-        D[:, 2 * k + 1, :] = t * (c * b - s * a)
-    for r in range(R):
-        col = 2 * K + r
-        D[:, 2 * K + r, :] = -t * (Phi[:, col:col + 1] * L[col:col + 1, :])
+    t = tau[:, None, None]
+    if K:
+        c, s = Phi[:, 0:2 * K:2, None], Phi[:, 1:2 * K:2, None]          # (n, K, 1)
+        a, b = L[None, 0:2 * K:2, :], L[None, 1:2 * K:2, :]              # (1, K, C)
+        D[:, 0:2 * K:2, :] = -t * (c * a + s * b)
+        D[:, 1:2 * K:2, :] = t * (c * b - s * a)
+    if R:
+        D[:, 2 * K:2 * K + R, :] = -t * (Phi[:, 2 * K:2 * K + R, None] * L[None, 2 * K:2 * K + R, :])
     return D
 
 

@@ -130,6 +130,10 @@ class OrderCandidate:
     rss : weighted residual sum of squares.
     n_parameters : P, all free parameters.
     converged : the nonlinear fit met its stopping test.
+    n_real : R, real exponential terms of this candidate.
+    rejected : why the fit may not be chosen (empty when it is a valid candidate):
+        not converged, a mode collapsed to a real pair or holding less than half
+        a period, a mode near or above the Nyquist frequency.
     """
 
     n_modes: int
@@ -137,6 +141,8 @@ class OrderCandidate:
     rss: float
     n_parameters: int
     converged: bool
+    n_real: int = 0
+    rejected: str = ""
 
 
 @dataclass(frozen=True)
@@ -147,6 +153,7 @@ class OrderSelection:
     ----------
     method : ``"bic"`` (automatic) or ``"fixed"`` (given by the caller).
     n_modes : the K used.
+    n_real : the R used (real exponential terms).
     candidates : every K tried, in order.
     singular_values : leading singular values of the initialising Hankel
         matrix, normalised by the largest (a gap after 2K + R + baseline values
@@ -159,9 +166,10 @@ class OrderSelection:
     candidates: tuple[OrderCandidate, ...]
     singular_values: tuple[float, ...]
     note: str = ""
+    n_real: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        return _json({"method": self.method, "n_modes": self.n_modes,
+        return _json({"method": self.method, "n_modes": self.n_modes, "n_real": self.n_real,
                       "candidates": [{f.name: getattr(c, f.name) for f in fields(c)} for c in self.candidates],
                       "singular_values": self.singular_values, "note": self.note})
 

@@ -67,12 +67,21 @@ def _project(Phi: np.ndarray, Y: np.ndarray):
     return gs, L, Y - dot(Phi, L)
 
 
-def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec):
-    """(cost, solver, L, residual, Phi) at theta, or None when infeasible/rank deficient."""
+def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask: np.ndarray | None = None):
+    """(cost, solver, L, residual, Phi) at theta, or None when infeasible/rank deficient.
+
+    ``mask`` (n,) of 0/1 drops rows (dropouts): their basis rows are zeroed, and
+    Y must be zero there. A damped frequency at or above the Nyquist frequency
+    ``pi / dt`` is infeasible (it would alias onto a lower one).
+    """
     n = Y.shape[0]
     if not exponent_ok(theta, spec, n * dt):
         return None
+    if spec.n_modes and np.max(theta[1:2 * spec.n_modes:2]) >= np.pi / dt:
+        return None
     Phi = design_matrix(theta, spec, n, dt)
+    if mask is not None:
+        Phi = Phi * mask[:, None]
     if not np.all(np.isfinite(Phi)):
         return None
     proj = _project(Phi, Y)
@@ -83,7 +92,8 @@ def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec):
 
 
 def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
-          max_iter: int = 60, ftol: float = 1e-12, xtol: float = 1e-9) -> VarproSolution | None:
+          max_iter: int = 60, ftol: float = 1e-12, xtol: float = 1e-9,
+          mask: np.ndarray | None = None) -> VarproSolution | None:
     """Fit theta by variable projection from ``theta0``.
 
     Parameters
@@ -93,6 +103,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     spec : model shape.
     theta0 : (2K + R,) starting point (``omega_k > 0``).
     max_iter : cap on LM iterations.
+    mask : (n,) 0/1 row weights (0 = dropout; Y must be 0 there), or None.
     ftol, xtol : stop when the relative cost reduction is below ``ftol`` or the
         largest step is below ``xtol (|theta| + 1/T)``.
 
@@ -105,7 +116,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     theta = np.asarray(theta0, dtype=float).copy()
     tau = np.arange(n) * dt
     duration = n * dt
-    cur = evaluate(theta, Y, dt, spec)
+    cur = evaluate(theta, Y, dt, spec, mask)
     if cur is None:
         return None
     cost, gs, L, Res, Phi = cur
@@ -147,7 +158,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
             trial = theta + step
             # omega -> |omega|: the sign flip is absorbed by the sine coefficient.
             trial[1:2 * spec.n_modes:2] = np.abs(trial[1:2 * spec.n_modes:2])
-            new = evaluate(trial, Y, dt, spec)
+            new = evaluate(trial, Y, dt, spec, mask)
             if new is not None and new[0] <= cost:
                 accepted = True
                 break
@@ -171,7 +182,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
 
 
 def full_covariance(theta: np.ndarray, L: np.ndarray, Y: np.ndarray, dt: float,
-                    spec: ModelSpec, residual_variance: float) -> np.ndarray:
+                    spec: ModelSpec, residual_variance: float, mask: np.ndarray | None = None) -> np.ndarray:
     """Covariance of all parameters, ``s^2 (J^T J)^-1`` with the full (unprojected) Jacobian.
 
     Parameter order: theta (2K + R), then the p linear coefficients of channel 0,
@@ -181,6 +192,8 @@ def full_covariance(theta: np.ndarray, L: np.ndarray, Y: np.ndarray, dt: float,
     p, m = spec.n_linear, spec.n_nonlinear
     tau = np.arange(n) * dt
     Phi = design_matrix(theta, spec, n, dt)
+    if mask is not None:
+        Phi = Phi * mask[:, None]
     D = model_derivatives(Phi, L, spec, tau)          # (n, m, C)
     P = m + p * C
     # Fisher information in blocks: theta-theta, theta-linear, linear-linear.

@@ -9,21 +9,30 @@ from .logs import (
     MIN_SAMPLES,
     SIGNALS,
     TIME_STEP_TOLERANCE,
-    ImpulseInfo,
     LogFormatError,
     TrackLog,
-    check_window,
-    detect_impulse,
-    free_decay_window,
     read_csv,
     read_log,
     read_mat,
     write_csv,
 )
 
+# The hit and the free-decay window live with the fit that uses them; ttw_core.fitting imports
+# ttw_core.io.logs directly (never this package), so there is no import cycle.
+from ..fitting.window import (  # noqa: E402
+    DecayWindow,
+    ImpulseInfo,
+    check_window,
+    decay_window,
+    detect_impulse,
+    free_decay_window,
+    window_rows,
+)
+
 __all__ = [
     "ANGLE_SIGNALS", "DEFAULT_MAX_BYTES", "MIN_SAMPLES", "SIGNALS", "TIME_STEP_TOLERANCE",
-    "ImpulseInfo", "LogFormatError", "TrackLog", "check_window", "detect_impulse", "free_decay_window",
+    "ImpulseInfo", "DecayWindow", "LogFormatError", "TrackLog", "check_window", "decay_window", "detect_impulse",
+    "free_decay_window", "window_rows",
     "read_csv", "read_log", "read_mat", "write_csv", "example_log_path",
 ]
 

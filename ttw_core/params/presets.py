@@ -1,5 +1,12 @@
 """Named parameter sets (presets), each tied to the model it parameterises.
 
+Every preset declares which of its parameters are uncertain, and by how much
+(``params.uncertainty``: name -> standard deviation in the parameter's unit).
+The validation loop recalibrates exactly these, each with its Gaussian prior
+(:mod:`ttw_core.validation.diagnose`). The values and the reason for each are in
+``TTW_UNCERTAINTY`` and ``MEIJAARD2007_UNCERTAINTY`` below; they are engineering
+judgements of how well such a quantity is measured, not values from the papers.
+
 >>> from ttw_core.params.presets import get_preset
 >>> round(get_preset("ttw_ct29").params.e1_m, 4)   # Table 4: e1 = 0.0287 m
 0.0287
@@ -14,6 +21,49 @@ from .ttw import EquivalentMotorcycleParameters
 
 
 @dataclass(frozen=True)
+class Uncertainty:
+    """A declared standard deviation with the reason for it."""
+
+    sd: float
+    reason: str
+
+
+#: Equivalent motorcycle (Table 4): standard deviations [the parameter's unit] and why.
+TTW_UNCERTAINTY: dict[str, Uncertainty] = {
+    "Jx_kgm2": Uncertainty(12.9, "10 %: roll inertia (about the ground line) of vehicle plus driver; a swing "
+                                 "test measures the vehicle to a few %, the driver's posture adds the rest"),
+    "Jxz_kgm2": Uncertainty(5.0, "25 %: a product of inertia comes from the difference of tilted-axis swing "
+                                 "tests, the least accurate inertia measurement"),
+    "h_m": Uncertainty(0.02, "2 cm: centre-of-mass height from axle loads on a tilted platform, driver seated"),
+    "Jp1_kgm2": Uncertainty(0.095, "10 %: front wheels' spin inertia (the paper tuned the wheel inertias)"),
+    "Jp2_kgm2": Uncertainty(0.0475, "10 %: rear wheel's spin inertia (the paper tuned the wheel inertias)"),
+    "C1alpha_per_load": Uncertainty(1.0, "13 %: front cornering stiffness per load; generic tyre data, varies "
+                                         "with pressure, wear and temperature"),
+    "C2alpha_per_load": Uncertainty(1.0, "13 %: rear cornering stiffness per load, as the front"),
+    "C1gamma_per_load": Uncertainty(0.15, "15 %: front camber stiffness per load; generic tyre data"),
+    "C1Mz_per_load_m": Uncertainty(0.04, "20 %: front aligning coefficient; the least certain tyre coefficient"),
+    "steer_damping_Nms_per_rad": Uncertainty(5.0, "30 %: identified on track (Sect. 4) with a purely viscous "
+                                                  "law that cannot represent all of the dissipation"),
+    "front_relaxation_length_m": Uncertainty(0.01, "40 %: Table 4's small value; relaxation lengths depend on "
+                                                   "load and speed"),
+    "castor_trail_m": Uncertainty(0.003, "3 mm: measured on the steering geometry; the contact patch centre "
+                                         "is uncertain by a few mm"),
+}
+
+#: Whipple benchmark (Meijaard 2007 Table 1): standard deviations and why.
+MEIJAARD2007_UNCERTAINTY: dict[str, Uncertainty] = {
+    "trail_m": Uncertainty(0.005, "5 mm: the trail of a real bicycle, measured on its geometry"),
+    "rear_body_Ixx_kgm2": Uncertainty(1.0, "10 %: roll inertia of rear frame plus rider (rider posture)"),
+    "front_wheel_Iyy_kgm2": Uncertainty(0.028, "10 %: front wheel spin inertia (pendulum test)"),
+    "rear_wheel_Iyy_kgm2": Uncertainty(0.06, "10 %: rear wheel spin inertia (pendulum test)"),
+}
+
+
+def _sd(table: dict[str, Uncertainty]) -> dict[str, float]:
+    return {k: u.sd for k, u in table.items()}
+
+
+@dataclass(frozen=True)
 class Preset:
     """A parameter set with its model, a description and its source."""
 
@@ -25,7 +75,7 @@ class Preset:
 
 
 def _ttw(trail_mm: int) -> Preset:
-    params = EquivalentMotorcycleParameters(castor_trail_m=trail_mm / 1000.0)
+    params = EquivalentMotorcycleParameters(castor_trail_m=trail_mm / 1000.0, uncertainty=_sd(TTW_UNCERTAINTY))
     return Preset(
         name=f"ttw_ct{trail_mm}",
         model="sharp71_equivalent",
@@ -47,7 +97,7 @@ def _build() -> dict[str, Preset]:
         model="whipple_benchmark",
         description="Whipple bicycle benchmark (Meijaard, Papadopoulos, Ruina & Schwab 2007)",
         source="Meijaard et al. 2007, Proc. R. Soc. A 463, Table 1",
-        params=Meijaard2007Parameters(),
+        params=Meijaard2007Parameters(uncertainty=_sd(MEIJAARD2007_UNCERTAINTY)),
     )
     return presets
 

@@ -6,11 +6,15 @@ logs) is estimated by least squares (:mod:`.jointfit`). Reported:
 
 * time-history error per channel: ``NRMSE = RMS(residual) / RMS(measured)`` over
   the free decay (from the first extremum after the hit,
-  :func:`ttw_core.io.free_decay_window`: the same samples for every model), both
-  about their mean;
-* per mode: the Eq. 9 fit of the log (frequency, decay rate, standard errors,
-  :func:`ttw_core.fitting.fit_log`) against the model's eigenvalue at the log's
-  speed, their difference and its z-score (significant when |z| > 3);
+  :func:`ttw_core.fitting.window.free_decay_window`: the same samples for every
+  model), both about their mean;
+* per mode: the automatic Eq. 9 fit of the log (:func:`ttw_core.fitting.fit_log`:
+  its own free-decay window, real terms, delta and phi_l jointly) against the
+  model's eigenvalue at the log's speed, their difference and its z-score
+  (significant when |z| > 3). The z-scores use the fit's standard errors, which
+  come from an AR noise model fitted with the poles (:mod:`ttw_core.fitting.noise`),
+  so that coloured sensor noise does not turn into "significant" differences;
+  a mode the fit does not resolve is not compared;
 * where it fails: the error per log, channel and time window (0.5 s windows of
   the free decay, RMS residual in noise sigmas), the residual's dominant spectral
   peaks and its whiteness (Ljung-Box).
@@ -27,7 +31,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..io.logs import TrackLog, free_decay_window
+from ..fitting.window import free_decay_window
+from ..io.logs import TrackLog
 from ..models.base import Model
 from ..stability import eigen_sweep
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, PulseEstimate, fit_logs
@@ -36,6 +41,8 @@ from .residuals import SpectrumPeak, ljung_box, spectrum_peaks
 
 #: |z| above this marks a pole difference as significant.
 Z_SIGNIFICANT = 3.0
+#: A measured mode is compared with the nearest model mode only within this relative frequency distance.
+MATCH_FRACTION = 0.5
 #: Length of the windows the free-decay error is split into [s].
 WINDOW_S = 0.5
 
@@ -203,7 +210,7 @@ def comparison_from_fit(fit: JointFitResult, logs: Sequence[TrackLog], channels:
                                                float(np.sqrt(np.mean(rf[sel] ** 2)) / noise)))
             peaks[name] = spectrum_peaks(rf, log.sample_rate_hz)
             lb[name] = ljung_box(rf / noise)[1] if rf.size > 50 else math.nan
-        modes = _mode_comparisons(model, log, t_free) if fit_modes else ()
+        modes = _mode_comparisons(model, log) if fit_modes else ()
         log_cmps.append(LogComparison(log.name, log.speed_mps, pulse, tuple(chans), tuple(modes), tuple(windows),
                                       peaks, lb, float(t_free), t, measured, simulated))
     total = float(np.mean([c.nrmse for lc in log_cmps for c in lc.channels]))
@@ -213,13 +220,14 @@ def comparison_from_fit(fit: JointFitResult, logs: Sequence[TrackLog], channels:
                       floor, _failures(log_cmps), fit)
 
 
-def _mode_comparisons(model: Model, log: TrackLog, t_free: float) -> list[ModeComparison]:
+def _mode_comparisons(model: Model, log: TrackLog) -> list[ModeComparison]:
     from ..fitting import fit_log
 
     try:
-        stop = float(log.time_s[-1])
-        fit = fit_log(log, window=(t_free, stop))
-    except Exception:  # a log too short or too noisy for Eq. 9: no pole comparison
+        fit = fit_log(log)
+    except (ValueError, RuntimeError):   # a log too short or too noisy for Eq. 9: no pole comparison
+        return []
+    if not fit.converged:
         return []
     try:
         sweep = eigen_sweep(model, [log.speed_mps], critical_speeds=False)
@@ -236,6 +244,8 @@ def _mode_comparisons(model: Model, log: TrackLog, t_free: float) -> list[ModeCo
         if not cand:
             break
         best = min(cand, key=lambda m: abs(m.frequency_hz[0] - f_meas) / max(f_meas, 1e-6))
+        if abs(best.frequency_hz[0] - f_meas) > MATCH_FRACTION * f_meas:
+            continue          # no model mode near it (e.g. a mode a missing effect adds): not compared
         used.add(best.label)
         f_se = float(getattr(est, "frequency_hz_se", math.nan))
         re_meas = float(getattr(est, "real_part_per_s", -est.decay_rate_per_s))

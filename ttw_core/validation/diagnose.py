@@ -5,6 +5,18 @@ and a recalibration of each named existing parameter - is fitted together with
 the torque pulses of all logs (:func:`~.jointfit.fit_logs`), and the candidates
 are ranked by evidence.
 
+Recalibration candidates
+------------------------
+By default the candidates are the parameters the vehicle declares uncertain
+(``params.uncertainty``: name -> standard deviation, documented per preset in
+:mod:`ttw_core.params.presets`), one candidate per parameter, in declaration
+order; a vehicle that declares none falls back to ``DEFAULT_RECALIBRATION``
+(steering damping, relaxation length, castor trail) with flat priors. A
+declared parameter is fitted with its Gaussian prior ``N(x0, sd^2)``, ``x0``
+its current value: the row ``w (x - x0)/sd`` is appended to the residual
+vector (``w^2 = RSS_0 / N_eff,0`` of the baseline fit, :mod:`.jointfit`), so the
+fitted value is the maximum a posteriori estimate.
+
 Criterion
 ---------
 BIC on noise-weighted residuals with an *effective* sample size:
@@ -16,7 +28,18 @@ from the autocorrelation of the residuals of the best-fitting candidate
 (:func:`~.residuals.effective_samples`), and used for every candidate so that
 the scores are comparable. Residuals at 1 kHz are strongly correlated; with
 ``N`` in place of ``N_eff`` the criterion would reward fitting structure in the
-noise. A candidate counts as evidence when it lowers BIC by more than
+noise.
+
+With a prior, the candidate's criterion is the Laplace approximation of minus
+twice its log marginal likelihood on the same scale:
+``N_eff ln(RSS / N) + sum_j z_j^2 + sum_j ln(sd_j^2 / s_j^2)``, where
+``z_j = (x_j - x0_j)/sd_j`` is the prior's misfit at the estimate and ``s_j`` the
+posterior standard error (data and prior together). The last term, the Occam
+factor, replaces BIC's ``ln N_eff`` for that parameter: a parameter the data pin
+down to ``s_j << sd_j`` costs about ``2 ln(sd_j / s_j)``, one the data cannot
+move (``s_j ~ sd_j``) costs nothing and cannot gain anything either. A parameter
+without a prior (every effect parameter, and a named recalibration not
+declared uncertain) keeps ``ln N_eff``. A candidate counts as evidence when it lowers BIC by more than
 ``EVIDENCE_THRESHOLD`` (10: "very strong" on Kass & Raftery's scale) *and*
 lowers the error (NRMSE) by at least ``MIN_ERROR_REDUCTION`` relative.
 
@@ -56,7 +79,7 @@ from ..io.logs import TrackLog
 from ..models.base import Model
 from .compare import Comparison, comparison_from_fit
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, fit_logs
-from .parameters import FreeParameter, resolve
+from .parameters import FreeParameter, declared_uncertainty, resolve
 from .residuals import effective_samples, spectrum_peaks
 
 EVIDENCE_THRESHOLD = 10.0
@@ -65,7 +88,7 @@ EVIDENCE_THRESHOLD = 10.0
 NONLINEAR_MAX_NFEV = 25
 MIN_ERROR_REDUCTION = 0.05
 ADEQUATE_EXCESS = 1.35
-#: Recalibration candidates tried when the caller names none.
+#: Recalibration candidates tried when the caller names none and the vehicle declares no uncertainty.
 DEFAULT_RECALIBRATION = ("steer_damping_Nms_per_rad", "relaxation_length_m", "castor_trail_m")
 #: The parameters a diagnosis fits for each effect: its strength (stiffness, damping, torque,
 #: length), not its geometry, which the defaults describe and track tests cannot separate.
@@ -75,7 +98,9 @@ FIT_PARAMETERS: dict[str, tuple[str, ...]] = {
     "rider_lean": ("stiffness_Nm_per_rad", "damping_Nms_per_rad"),
     "rider_arms": ("stiffness_Nm_per_rad", "damping_Nms_per_rad"),
     "speed_dependent_steering_damping": ("slope_Nms_per_rad_per_mps",),
-    "steering_coulomb_friction": ("friction_torque_Nm",),
+    # the regularisation width is an assumption about the friction law, not a numerical detail, once
+    # the truth's law is not the candidate's: fitted (a fixed width leaves 3x the noise floor)
+    "steering_coulomb_friction": ("friction_torque_Nm", "regularisation_rate_radps"),
     "tyre_relaxation_lag": ("front_relaxation_length_m", "rear_relaxation_length_m"),
     "tyre_carcass_compliance": ("front_compliance_m_per_N", "rear_compliance_m_per_N"),
 }
@@ -99,6 +124,8 @@ class Candidate:
     screen_score: float | None
     fit_seconds: float
     comparison: Comparison = field(repr=False, compare=False)
+    #: name -> (prior mean, prior sd) of each fitted parameter with a declared prior (SI)
+    priors: dict[str, tuple[float, float]] = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         def f(x):
@@ -180,13 +207,22 @@ def candidate_specs(model: Model, *, effects: Sequence[str] | None = None,
             continue
         method = "linear" if getattr(cls, "linear", True) else "nonlinear"
         specs.append(_Spec("effect", name, m, free, method))
-    for pname in (DEFAULT_RECALIBRATION if recalibrate is None else recalibrate):
+    for pname in recalibration_names(model) if recalibrate is None else recalibrate:
         try:
             free = (resolve(model, pname),)
         except KeyError:
             continue
         specs.append(_Spec("parameter", pname, model, free, "linear"))
     return specs
+
+
+def recalibration_names(model: Model) -> tuple[str, ...]:
+    """Default recalibration candidates: the declared-uncertain top-level fields, else DEFAULT_RECALIBRATION.
+
+    Nested fields (``tyre_shape.*``) act in the nonlinear path only and are not tried.
+    """
+    declared = tuple(k for k in declared_uncertainty(model) if "." not in k)
+    return declared or DEFAULT_RECALIBRATION
 
 
 def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] | None = None,
@@ -200,7 +236,8 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     logs : track-test logs (SI).
     effects : effect names to try (default: every applicable registered effect).
     recalibrate : existing parameters to try refitting, one candidate each
-        (default: steering damping, relaxation length, castor trail).
+        (default: the parameters the vehicle declares uncertain, else steering
+        damping, relaxation length, castor trail). Declared ones keep their prior.
     channels : channels compared.
     progress : called with (fraction done, message).
     max_nfev : residual-evaluation budget per candidate fit.
@@ -231,28 +268,57 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     n = base_fit.n_samples
     n_eff = effective_samples([r for block in best_fit.residuals for r in block])
 
-    def bic(rss: float, k: int) -> float:
-        return n_eff * math.log(rss / n) + k * math.log(n_eff)
+    def bic(rss: float, free: Sequence[FreeParameter] = (), fit: JointFitResult | None = None) -> float:
+        return criterion(rss, n, n_eff, free, {} if fit is None else fit.prior_z, {} if fit is None else fit.se)
 
-    bic0 = bic(base_fit.rss, 0)
+    bic0 = bic(base_fit.rss)
     cands = []
     for spec, fit, secs, score in fits:
         cmp_ = comparison_from_fit(fit, logs, channels, fit_modes=False)
         k = len(spec.free)
-        b = bic(fit.rss, k)
+        b = bic(fit.rss, spec.free, fit)
         corr = fit.correlation
         max_corr = float(np.max(np.abs(corr - np.eye(k)))) if k > 1 else 0.0
         rel_se = [fit.se[p] / abs(fit.values[p]) if fit.values[p] else math.inf for p in fit.names]
         identifiable = bool(max_corr < 0.95 and all(r < 0.5 for r in rel_se) and fit.fisher_condition < 1e10)
         cands.append(Candidate(spec.kind, spec.name, dict(fit.values), dict(fit.se), cmp_.total_error,
                                1.0 - cmp_.total_error / baseline.total_error, b, b - bic0, max_corr,
-                               fit.fisher_condition, identifiable, score, secs, cmp_))
+                               fit.fisher_condition, identifiable, score, secs, cmp_,
+                               {p.name: (p.prior_mean, p.prior_sd) for p in spec.free if p.has_prior}))
     cands.sort(key=lambda c: c.delta_bic)
     verdict, explanation = _verdict(baseline, cands)
     report(1.0, "done")
     return Diagnosis(uuid.uuid4().hex, verdict, explanation, baseline, tuple(cands),
-                     "BIC with effective sample size from the residual autocorrelation (Geyer)", n, n_eff,
+                     "BIC with effective sample size from the residual autocorrelation (Geyer); "
+                     "declared-uncertain parameters with their Gaussian prior (Laplace: z^2 + ln(sd^2/s^2))", n, n_eff,
                      time.perf_counter() - t_start)
+
+
+def criterion(rss: float, n: int, n_eff: float, free: Sequence[FreeParameter] = (),
+              prior_z: dict[str, float] | None = None, se: dict[str, float] | None = None) -> float:
+    """The ranking criterion of a candidate (module docstring).
+
+    ``N_eff ln(RSS/N)`` plus, per free parameter, ``ln N_eff`` without a prior, or
+    ``z^2 + ln(sd^2 / s^2)`` (floored at 0) with one, ``z`` from ``prior_z`` and the
+    posterior standard error ``s`` from ``se`` (``ln N_eff`` if ``s`` is unknown).
+
+    >>> from ttw_core.validation.parameters import FreeParameter
+    >>> p = FreeParameter("h_m", "parameter", 0.6, 0.4, 0.8, False, "m", 0.587, 0.02)
+    >>> round(criterion(100.0, 1000, 100.0, [p], {"h_m": 2.0}, {"h_m": 0.002}) - criterion(100.0, 1000, 100.0), 3)
+    8.605
+    """
+    prior_z, se = prior_z or {}, se or {}
+    out = n_eff * math.log(rss / n)
+    for p in free:
+        if p.has_prior:
+            z = prior_z.get(p.name, 0.0)
+            s_post = se.get(p.name, math.nan)
+            occam = (math.log(p.prior_sd ** 2 / s_post ** 2) if math.isfinite(s_post) and s_post > 0
+                     else math.log(n_eff))
+            out += z * z + max(occam, 0.0)
+        else:
+            out += math.log(n_eff)
+    return out
 
 
 def _is_evidence(c: Candidate) -> bool:
@@ -260,7 +326,13 @@ def _is_evidence(c: Candidate) -> bool:
 
 
 def _fmt_values(c: Candidate) -> str:
-    return ", ".join(f"{k} = {v:.4g} +- {c.standard_errors.get(k, float('nan')):.2g}" for k, v in c.values.items())
+    def one(k: str, v: float) -> str:
+        text = f"{k} = {v:.4g} +- {c.standard_errors.get(k, float('nan')):.2g}"
+        if k in c.priors:
+            mean, sd = c.priors[k]
+            text += f" (prior {mean:.4g} +- {sd:.2g}, {(v - mean) / sd:+.1f} sd)"
+        return text
+    return ", ".join(one(k, v) for k, v in c.values.items())
 
 
 def _left_over(cmp_: Comparison) -> str:

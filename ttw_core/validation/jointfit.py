@@ -12,6 +12,17 @@ problem: a pulse's start only moves its own log's residuals).
 
 Residuals are weighted by each channel's noise level (robust second-difference
 estimate on the log), so that a perfect model leaves unit-variance residuals.
+
+Priors. A shared parameter with a Gaussian prior ``N(x0, sd^2)`` (a
+declared-uncertain parameter, :mod:`.parameters`) adds one row
+``w (x - x0) / sd`` to the residual vector, so the fit minimises
+``RSS_data + w^2 sum_j ((x_j - x0_j) / sd_j)^2``. The weight is
+``w^2 = RSS_0 / N_eff,0`` of the fit given as ``start`` (the baseline): the
+residual variance per *effective* sample, so that dividing the objective by
+``w^2`` gives ``N_eff RSS_data / RSS_0 + sum z^2``, i.e. minus twice the log
+posterior with the coloured data counted by their effective sample size.
+Without ``start`` the data are taken as white and unit-variance (``w = 1``).
+The reported ``rss`` is the data part only; ``prior_z`` holds the z-scores.
 """
 
 from __future__ import annotations
@@ -36,6 +47,9 @@ DEFAULT_CHANNELS = ("steer_angle", "tilt_lever_angle")
 LEAD_S = 0.15
 #: Bounds of the pulse duration [s] (a hand hit on the bars).
 DURATION_BOUNDS_S = (0.005, 0.4)
+#: Pulse starts (relative to the detected impulse) and durations of the seeding grid [s].
+SEED_STARTS_S = tuple(np.round(np.arange(-0.05, 0.3001, 0.025), 3))
+SEED_DURATIONS_S = (0.03, 0.05, 0.08)
 
 
 def quantisation_step(y: np.ndarray) -> float:
@@ -146,19 +160,23 @@ class JointFitResult:
     residuals: tuple[np.ndarray, ...]          # per log, (C, n) weighted residuals
     windows: tuple[tuple[int, int], ...]       # per log, (i0, i1) sample range in the log
     sigma: tuple[np.ndarray, ...]              # per log, (C,) noise levels used as weights
-    rss: float                                 # sum of squared weighted residuals
+    rss: float                                 # sum of squared weighted data residuals (no prior rows)
     n_samples: int
     n_eff: float
     n_parameters: int                          # every fitted number (shared + 2/log nonlinear + linear)
     success: bool
     message: str
     model: Model = field(repr=False)
+    #: (x - prior mean) / prior sd of each shared parameter with a prior
+    prior_z: dict[str, float] = field(default_factory=dict)
+    #: weight w of the prior rows (see the module docstring)
+    prior_weight: float = 1.0
 
 
 class _Problem:
     def __init__(self, model: Model, logs: Sequence[TrackLog], channels: Sequence[str],
                  free: Sequence[FreeParameter], window_end_s: float | None, method: str = "linear",
-                 fixed_timing: Sequence[tuple[float, float]] | None = None):
+                 fixed_timing: Sequence[tuple[float, float]] | None = None, prior_weight: float = 1.0):
         if method not in ("linear", "nonlinear"):
             raise ValueError(f"method must be 'linear' or 'nonlinear', got {method!r}")
         self.model = model
@@ -171,6 +189,8 @@ class _Problem:
         else:
             self.per_log = 1 if self.fixed_timing is not None else 3
         self.free = tuple(free)
+        self.prior_weight = float(prior_weight)
+        self.prior_index = [j for j, p in enumerate(self.free) if p.has_prior]
         self.logs = [self._prepare(log, channels, window_end_s) for log in logs]
         self._cache: dict[tuple, Model] = {}
 
@@ -268,6 +288,25 @@ class _Problem:
                 cols.append((e * w).ravel())
         return np.column_stack(cols)
 
+    def seed_timing(self) -> None:
+        """Grid search of each log's pulse start and duration on the linear path (peak projected out).
+
+        The detected impulse can be early on a noisy channel (noise crossing the onset threshold
+        before the hit); the local least-squares fit would then stay in the wrong valley. Starts
+        from ``SEED_STARTS_S`` around the detection and durations ``SEED_DURATIONS_S`` are tried,
+        and the best becomes the initial guess.
+        """
+        model = self.model
+        for d in self.logs:
+            best = (math.inf, d.start_guess, d.duration_guess)
+            for ds in SEED_STARTS_S:
+                for dur in SEED_DURATIONS_S:
+                    resid = self.log_fit(model, d, d.start_guess + ds, dur)[2]
+                    r2 = float(np.sum(resid ** 2))
+                    if r2 < best[0]:
+                        best = (r2, d.start_guess + ds, dur)
+            d.start_guess, d.duration_guess = best[1], best[2]
+
     def pulse_of(self, x: np.ndarray, i: int) -> tuple[float, float, float | None]:
         j = len(self.free) + self.per_log * i
         if self.per_log == 1:
@@ -281,19 +320,28 @@ class _Problem:
         out = []
         for i, d in enumerate(self.logs):
             out.append(self.log_fit(model, d, *self.pulse_of(x, i))[2].ravel())
+        if self.prior_index:
+            out.append(self.prior_rows(x))
         return np.concatenate(out)
+
+    def prior_rows(self, x: np.ndarray) -> np.ndarray:
+        """``w (x_j - x0_j) / sd_j`` for each shared parameter with a prior."""
+        return np.array([self.prior_weight * self.free[j].prior_z(self.free[j].from_internal(x[j]))
+                         for j in self.prior_index])
 
     def sparsity(self) -> scipy.sparse.csr_matrix:
         k = len(self.free)
         sizes = [d.y.size for d in self.logs]
         rows = sum(sizes)
         m = self.per_log
-        J = scipy.sparse.lil_matrix((rows, k + m * len(self.logs)), dtype=int)
+        J = scipy.sparse.lil_matrix((rows + len(self.prior_index), k + m * len(self.logs)), dtype=int)
         r0 = 0
         for i, sz in enumerate(sizes):
             J[r0:r0 + sz, :k] = 1
             J[r0:r0 + sz, k + m * i: k + m * i + m] = 1
             r0 += sz
+        for r, j in enumerate(self.prior_index):
+            J[rows + r, j] = 1
         return J.tocsr()
 
 
@@ -323,7 +371,8 @@ def fit_logs(model: Model, logs: Sequence[TrackLog], *, free: Sequence[FreeParam
         (e.g. ``steering_coulomb_friction``), else linear.
     hold_timing : nonlinear path only: keep every pulse's start and duration at
         ``start``'s values and fit peaks and shared parameters only (a cheap screen).
-    start : a previous fit of the same logs whose pulses seed this one.
+    start : a previous fit of the same logs whose pulses seed this one; it also
+        sets the weight of the prior rows (module docstring).
 
     Returns
     -------
@@ -341,10 +390,13 @@ def fit_logs(model: Model, logs: Sequence[TrackLog], *, free: Sequence[FreeParam
     fixed = None
     if method == "nonlinear" and hold_timing:
         fixed = [(p.start_s, p.duration_s) for p in start.pulses]
-    prob = _Problem(model, logs, channels, free, window_end_s, method, fixed)
+    weight = math.sqrt(start.rss / max(start.n_eff, 1.0)) if start is not None and start.rss > 0 else 1.0
+    prob = _Problem(model, logs, channels, free, window_end_s, method, fixed, prior_weight=weight)
     if start is not None:
         for d, pulse in zip(prob.logs, start.pulses):
             d.start_guess, d.peak_guess, d.duration_guess = pulse.start_s, pulse.peak_nm, pulse.duration_s
+    elif method == "linear":
+        prob.seed_timing()
     x0, lo, hi = prob.initial()
     sol = scipy.optimize.least_squares(prob.residuals, x0, bounds=(lo, hi), jac_sparsity=prob.sparsity(),
                                        method="trf", x_scale="jac", max_nfev=max_nfev, diff_step=1e-4)
@@ -357,7 +409,8 @@ def _assemble(prob: _Problem, sol) -> JointFitResult:
     model = prob.model_at(x[:k])
     resid_blocks, sims, pulses, windows, sigmas = [], [], [], [], []
     J = sol.jac.toarray() if scipy.sparse.issparse(sol.jac) else np.asarray(sol.jac)
-    r_all = sol.fun
+    n_prior = len(prob.prior_index)
+    r_all = sol.fun[:sol.fun.size - n_prior] if n_prior else sol.fun
     n = r_all.size
     n_lin = sum((1 if prob.per_log == 2 else 0) + 2 * d.y.shape[0] for d in prob.logs)
     dof = max(n - x.size - n_lin, 1)
@@ -413,4 +466,6 @@ def _assemble(prob: _Problem, sol) -> JointFitResult:
         names=tuple(p.name for p in prob.free), values=values, se=se, correlation=corr, fisher_condition=cond,
         pulses=tuple(pulses), simulated=tuple(sims), residuals=tuple(resid_blocks), windows=tuple(windows),
         sigma=tuple(sigmas), rss=float(r_all @ r_all), n_samples=int(n), n_eff=float(n_eff),
-        n_parameters=int(x.size + n_lin), success=bool(sol.success), message=str(sol.message), model=model)
+        n_parameters=int(x.size + n_lin), success=bool(sol.success), message=str(sol.message), model=model,
+        prior_z={prob.free[j].name: prob.free[j].prior_z(values[prob.free[j].name]) for j in prob.prior_index},
+        prior_weight=prob.prior_weight)

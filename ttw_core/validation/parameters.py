@@ -10,6 +10,14 @@ Two kinds of names:
 
 Positive parameters spanning orders of magnitude (stiffnesses, dampings) are
 fitted in log space so that the optimiser moves them by factors.
+
+A parameter-set field declared uncertain by the vehicle
+(``params.uncertainty[name] = sd``, in the field's own unit) carries a Gaussian
+prior ``N(current value, sd^2)``: :func:`resolve` attaches it to the
+:class:`FreeParameter` (``prior_mean``, ``prior_sd``), searches within
+``PRIOR_SPAN`` standard deviations of the prior mean (inside the field's
+bounds), on a linear scale, and :mod:`.jointfit` appends the prior's residual
+to the least-squares problem (see there and :mod:`.diagnose`).
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ ALIASES: dict[str, tuple[str, ...]] = {
 DEFAULT_SPAN = 10.0
 #: Search range of a positive effect parameter around its starting value (log space).
 EFFECT_SPAN = 100.0
+#: Search range of a parameter with a prior: prior mean +- PRIOR_SPAN standard deviations.
+PRIOR_SPAN = 8.0
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,8 @@ class FreeParameter:
     lower, upper : bounds (SI).
     log_scale : fitted as ``log(value)``.
     unit : SI unit string.
+    prior_mean, prior_sd : the Gaussian prior of a declared-uncertain parameter
+        (SI, the parameter's own unit), or None for no prior (a flat prior within the bounds).
     """
 
     name: str
@@ -52,6 +64,18 @@ class FreeParameter:
     upper: float
     log_scale: bool
     unit: str
+    prior_mean: float | None = None
+    prior_sd: float | None = None
+
+    @property
+    def has_prior(self) -> bool:
+        return self.prior_sd is not None
+
+    def prior_z(self, value: float) -> float:
+        """``(value - prior_mean) / prior_sd`` (0 without a prior)."""
+        if self.prior_sd is None:
+            return 0.0
+        return (float(value) - float(self.prior_mean)) / float(self.prior_sd)
 
     def to_internal(self, value: float) -> float:
         return math.log(value) if self.log_scale else float(value)
@@ -81,9 +105,21 @@ def _field_bounds(params, field: str) -> tuple[float, float, str]:
     return lo, hi, str(extra.get("unit", ""))
 
 
+def declared_uncertainty(model: Model) -> dict[str, float]:
+    """The vehicle's declared standard deviations (``params.uncertainty``; {} if it has none)."""
+    return dict(getattr(model.params, "uncertainty", None) or {})
+
+
 def resolve(model: Model, name: str, *, lower: float | None = None, upper: float | None = None,
-            initial: float | None = None) -> FreeParameter:
-    """Describe a fittable parameter of ``model`` (KeyError naming it if unknown)."""
+            initial: float | None = None, prior_sd: float | None = None,
+            use_declared_prior: bool = True) -> FreeParameter:
+    """Describe a fittable parameter of ``model`` (KeyError naming it if unknown).
+
+    A parameter-set field gets a Gaussian prior (mean: its current value) with
+    standard deviation ``prior_sd``, or, when that is None and
+    ``use_declared_prior``, the one the vehicle declares in ``params.uncertainty``
+    (an alias takes the first of its fields that is declared).
+    """
     if "." in name:
         effect_name, pname = name.split(".", 1)
         eff = next((e for e in model.effects if e.name == effect_name), None)
@@ -118,6 +154,17 @@ def resolve(model: Model, name: str, *, lower: float | None = None, upper: float
     params = model.params
     lo_f, hi_f, unit = _field_bounds(params, fields[0])
     value = float(getattr(params, fields[0])) if initial is None else float(initial)
+    if prior_sd is None and use_declared_prior:
+        declared = declared_uncertainty(model)
+        prior_sd = next((declared[f] for f in (name,) + tuple(fields) if f in declared), None)
+    if prior_sd is not None:
+        sd = float(prior_sd)
+        if not (math.isfinite(sd) and sd > 0):
+            raise ValueError(f"prior of {name!r}: the standard deviation must be finite and > 0, got {prior_sd!r}")
+        mean = float(getattr(params, fields[0]))
+        lo = max(lo_f, mean - PRIOR_SPAN * sd) if lower is None else float(lower)
+        hi = min(hi_f, mean + PRIOR_SPAN * sd) if upper is None else float(upper)
+        return FreeParameter(name, "parameter", _clip(value, lo, hi), lo, hi, False, unit, mean, sd)
     if value > 0:
         lo = max(lo_f, value / DEFAULT_SPAN, 1e-9)
         hi = min(hi_f, value * DEFAULT_SPAN)

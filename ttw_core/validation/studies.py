@@ -18,6 +18,16 @@ nonlinear right-hand side. Where an independently derived (sympy/Kane)
 assembly of the equivalent model exists (``ttw_core.models._sharp71_generated``),
 the truth's base matrices come from it instead of the hand-derived ones.
 
+Independent truths. The frame and rider studies use the truth's effect with
+values other than the candidates' defaults (another twist-axis height; a rider
+with another mass, hinge height, centre-of-mass height and inertia), so a
+candidate at its fixed defaults cannot simply reproduce them. The dry-friction
+study's truth is a friction law written in :mod:`.truths`, apart from the
+effects registry: an algebraic sigmoid where the candidate uses tanh, with
+another width (the candidate fits its width). The
+structural truths still use the generated multibody equations for their
+coupling terms (see the README's known limits).
+
 Shipped data: ``ttw_core/validation/data/<study>/`` (CSV logs + ``study.json``),
 made by ``python -m ttw_core.validation.studies`` (deterministic seeds).
 """
@@ -37,6 +47,7 @@ from ..io.logs import TrackLog, read_csv, write_csv
 from ..models import build_model
 from ..models.base import Model
 from ..params.presets import get_preset
+from .truths import AlgebraicSteerFriction, KarnoppSteerFriction
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 POT_RANGE_DEG = 110.0
@@ -61,7 +72,16 @@ class StudySpec:
     expected_candidate: str | None = None
     noise_fraction: float = 0.015
     seed: int = 0
+    #: a truth mechanism written apart from the effects registry (:mod:`.truths`)
+    truth_mechanism: AlgebraicSteerFriction | KarnoppSteerFriction | None = None
 
+
+#: Twist-axis height of the torsional-compliance truth [m] (the candidate's default is 0.25 m).
+TRUTH_TWIST_AXIS_HEIGHT_M = 0.35
+#: The loose rider of the rider-lean truth (the candidate's defaults: 50 kg, 1.96 / 0.55 kg m^2,
+#: hinge 0.55 m, centre of mass 0.90 m high and 0.10 m behind G).
+TRUTH_RIDER = {"mass_kg": 58.0, "roll_inertia_kgm2": 2.6, "yaw_inertia_kgm2": 0.7, "hinge_height_m": 0.50,
+               "cg_height_m": 0.86, "cg_ahead_of_g_m": -0.15}
 
 STUDIES: dict[str, StudySpec] = {s.name: s for s in (
     StudySpec("control", "The truth is the vehicle's own model: nothing is missing.", "ttw_ct29",
@@ -72,7 +92,8 @@ STUDIES: dict[str, StudySpec] = {s.name: s for s in (
     StudySpec("hidden_frame_torsional_compliance",
               "The truth's front assembly twists on a frame ten times softer than Table 3 (2e4 N m/rad).",
               "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0),
-              truth_effects=(("frame_torsional_compliance", {"stiffness_Nm_per_rad": 2.0e4}),),
+              truth_effects=(("frame_torsional_compliance", {"stiffness_Nm_per_rad": 2.0e4,
+                                                             "axis_height_m": TRUTH_TWIST_AXIS_HEIGHT_M}),),
               expected_verdict="add_effect", expected_candidate="frame_torsional_compliance", seed=13),
     StudySpec("hidden_frame_lateral_compliance",
               "The truth's front body moves sideways on a frame ten times softer than Table 3 (5.64e4 N/m).",
@@ -80,9 +101,10 @@ STUDIES: dict[str, StudySpec] = {s.name: s for s in (
               truth_effects=(("frame_lateral_compliance", {"stiffness_N_per_m": 5.64e4}),),
               expected_verdict="add_effect", expected_candidate="frame_lateral_compliance", seed=14),
     StudySpec("hidden_rider_lean",
-              "The truth's rider sits loosely: a passive upper body leaning on 700 N m/rad and 40 N m s/rad.",
+              "The truth's rider sits loosely: a passive upper body of 58 kg leaning on 700 N m/rad and "
+              "40 N m s/rad about a hinge 0.50 m high.",
               "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0),
-              truth_effects=(("rider_lean", {"stiffness_Nm_per_rad": 700.0, "damping_Nms_per_rad": 40.0}),),
+              truth_effects=(("rider_lean", dict(TRUTH_RIDER, stiffness_Nm_per_rad=700.0, damping_Nms_per_rad=40.0)),),
               expected_verdict="add_effect", expected_candidate="rider_lean", seed=15),
     StudySpec("hidden_tyre_relaxation_lag",
               "The truth's tyres lag with exact first-order states and a 0.15 m relaxation length.",
@@ -91,10 +113,19 @@ STUDIES: dict[str, StudySpec] = {s.name: s for s in (
                                                       "rear_relaxation_length_m": 0.15}),),
               expected_verdict="add_effect", expected_candidate="tyre_relaxation_lag", seed=16),
     StudySpec("hidden_steering_coulomb_friction",
-              "The truth's steering has 1.5 N m of dry friction besides its viscous damping.",
+              "The truth's steering has 1.0 N m of dry friction besides its viscous damping, smoothed by an "
+              "algebraic sigmoid over 0.005 rad/s (the candidate uses tanh).",
               "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0),
-              truth_effects=(("steering_coulomb_friction", {"friction_torque_Nm": 1.5}),),
+              truth_mechanism=AlgebraicSteerFriction(friction_torque_Nm=1.0, width_radps=0.005),
               expected_verdict="add_effect", expected_candidate="steering_coulomb_friction", seed=17),
+    StudySpec("roll_inertia_mismatch",
+              "The truth's roll inertia about the ground line is 161.2 kg m^2, not 128.98 (+25 %, 2.5 sd).",
+              "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0), truth_parameters={"Jx_kgm2": 161.2},
+              expected_verdict="recalibrate", expected_candidate="Jx_kgm2", seed=18),
+    StudySpec("front_cornering_stiffness_mismatch",
+              "The truth's front cornering stiffness per load is 5.5 1/rad, not 7.579 (-27 %, 2.1 sd).",
+              "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0), truth_parameters={"C1alpha_per_load": 5.5},
+              expected_verdict="recalibrate", expected_candidate="C1alpha_per_load", seed=19),
 )}
 
 
@@ -127,11 +158,17 @@ def _half_sine(peak: float, start: float, dur: float):
 
 
 def _truth_response(model: Model, speed_mps: float, peak: float, start: float, dur: float,
-                    t_fine: np.ndarray) -> dict[str, np.ndarray]:
+                    t_fine: np.ndarray,
+                    mechanism: AlgebraicSteerFriction | KarnoppSteerFriction | None = None) -> dict[str, np.ndarray]:
     """Integrate the truth on a fine grid; outputs steer_angle, tilt_lever_angle (rad)."""
     u = _half_sine(peak, start, dur)
-    linear = all(getattr(e, "linear", True) for e in model.effects)
-    if linear:
+    linear = all(getattr(e, "linear", True) for e in model.effects) and mechanism is None
+    if mechanism is not None:
+        sysn = model.nonlinear_system(speed_mps)
+        rhs = mechanism.wrap(sysn, u)
+        jac = None
+        n = len(sysn.state_names)
+    elif linear:
         E, A, B = model.descriptor([speed_mps])
         Ad = np.linalg.solve(E[0], A[0]); Bd = np.linalg.solve(E[0], B[0])[:, 0]
         rhs = lambda t, x: Ad @ x + Bd * u(t)  # noqa: E731
@@ -145,6 +182,8 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
         rhs = lambda t, x: sysn.rhs(t, x, np.array([u(t)]))  # noqa: E731
         jac = None
         n = len(sysn.state_names)
+    # a friction law switches (nearly) discontinuously: a tight rtol would only make the steps tiny there
+    rtol, atol = (1e-10, 1e-13) if mechanism is None else (1e-8, 1e-11)
     segs = [(t_fine[0], start), (start, start + dur), (start + dur, t_fine[-1])]
     x = np.zeros(n)
     pieces = []
@@ -154,7 +193,7 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
         t_seg = t_fine[sel]
         extra = not (t_seg.size and t_seg[-1] == b)
         sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method="DOP853",
-                                        t_eval=np.append(t_seg, b) if extra else t_seg, rtol=1e-10, atol=1e-13)
+                                        t_eval=np.append(t_seg, b) if extra else t_seg, rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"truth integration failed: {sol.message}")
         pieces.append(sol.y[:, :-1] if extra else sol.y)
@@ -184,7 +223,7 @@ def generate(spec: StudySpec) -> list[TrackLog]:
         peak = float(rng.uniform(15.0, 30.0) * rng.choice([-1.0, 1.0]))
         start = float(rng.uniform(0.0, 0.1))
         dur = float(rng.uniform(0.03, 0.08))
-        resp = _truth_response(model, v_kmh / 3.6, peak, start, dur, t_fine)
+        resp = _truth_response(model, v_kmh / 3.6, peak, start, dur, t_fine, spec.truth_mechanism)
         channels = {}
         for name, y in resp.items():
             y = y[::FINE_FACTOR]
@@ -215,6 +254,7 @@ def write_study(spec: StudySpec, directory: Path | None = None) -> Path:
             "expected_verdict": spec.expected_verdict, "expected_candidate": spec.expected_candidate,
             "truth_effects": [{"name": n, "parameters": v} for n, v in spec.truth_effects],
             "truth_parameters": spec.truth_parameters, "noise_fraction": spec.noise_fraction,
+            "truth_mechanism": None if spec.truth_mechanism is None else spec.truth_mechanism.to_dict(),
             "seed": spec.seed, "logs": files,
             "generator": "ttw_core.validation.studies (solve_ivp DOP853 at 10 kHz, continuous pulse, decimated)"}
     (out / "study.json").write_text(json.dumps(meta, indent=2))

@@ -165,6 +165,7 @@ def test_catalogue_is_json_and_says_which_effects_are_nonlinear():
     assert get_effect("steering_coulomb_friction")(equivalent_rate_amplitude_radps=1.0).has_linear_contribution
     assert by_name["frame_torsional_compliance"]["extra_dof_names"] == ["frame_twist"]
     friction = get_effect("steering_coulomb_friction")()
-    assert friction.fittable_parameters() == ("steering_coulomb_friction.friction_torque_Nm",)
+    assert friction.fittable_parameters() == ("steering_coulomb_friction.friction_torque_Nm",
+                                              "steering_coulomb_friction.regularisation_rate_radps")
     units = {p["name"]: p["unit"] for p in by_name["frame_lateral_compliance"]["parameters"]}
     assert units == {"stiffness_N_per_m": "N/m", "damping_Ns_per_m": "N s/m"}

@@ -104,4 +104,6 @@ def test_coulomb_friction_decay_depends_on_amplitude():
     viscous = model(lag)
     assert ratio(viscous, small) == pytest.approx(ratio(viscous, large), rel=2e-3)   # nearly linear tyres
     dry = model(lag, fric)
-    assert ratio(dry, small) < 0.7 * ratio(dry, large)
+    # measured 0.74 with Table 4's Jx about the ground line (0.6 with the old central reading);
+    # viscous damping gives 1.000 +- 0.002
+    assert ratio(dry, small) < 0.8 * ratio(dry, large)

@@ -203,9 +203,13 @@ def test_bad_arguments_name_themselves():
 def test_bad_records_raise_log_format_errors():
     y = modal_signal([WEAVE], T5).copy()
     y[3000] = np.nan
-    with pytest.raises(LogFormatError) as exc:
-        fit_decay(y, time_s=T5)
-    assert (exc.value.field, exc.value.row, exc.value.column) == ("window", 3000, "signal")
+    # A dropout inside the window is masked (issue 11), and the notes name its row and time.
+    fit = fit_decay(y, time_s=T5)
+    assert any("rows 3000 (t = 3 s)" in n and "masked" in n for n in fit.notes)
+    assert abs(fit.modes[0].frequency_hz - WEAVE.f_hz) < 1e-6 and np.isnan(fit.residual[3000, 0])
+    with pytest.raises(LogFormatError) as exc:                 # too few finite samples is still refused
+        fit_decay(np.full_like(y, np.nan), time_s=T5)
+    assert exc.value.field == "window"
     fit = fit_decay(y, time_s=T5, window=(0.0, 2.9))            # the NaN is outside this window
     assert fit.n_samples == 2901
     with pytest.raises(LogFormatError, match="200"):

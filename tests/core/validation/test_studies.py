@@ -8,7 +8,7 @@ import pytest
 from ttw_core.validation import studies as S
 
 
-@pytest.mark.parametrize("name", ["control", "hidden_frame_torsional_compliance"])
+@pytest.mark.parametrize("name", sorted(S.STUDIES))
 def test_generator_reproduces_the_shipped_logs(name):
     meta, shipped = S.load_study(name)
     made = S.generate(S.STUDIES[name])
@@ -19,3 +19,16 @@ def test_generator_reproduces_the_shipped_logs(name):
             assert np.max(np.abs(a.channels[ch] - b.channels[ch])) <= math.radians(0.5e-5) + 1e-12
     assert meta["expected_verdict"] == S.STUDIES[name].expected_verdict
     assert set(S.available_studies()) == set(S.STUDIES)
+
+
+@pytest.mark.parametrize("name", ["roll_inertia_mismatch", "front_cornering_stiffness_mismatch"])
+def test_parameter_studies_are_a_few_declared_sigmas_off(name):
+    """The recalibration studies' truth differs only in one declared-uncertain parameter,
+    by 2-3 of its standard deviations."""
+    spec = S.STUDIES[name]
+    assert not spec.truth_effects and spec.truth_mechanism is None
+    (key, value), = spec.truth_parameters.items()
+    params = S.vehicle_model(spec).params
+    z = (value - getattr(params, key)) / params.uncertainty[key]
+    assert 2.0 <= abs(z) <= 3.0, z
+    assert spec.expected_verdict == "recalibrate" and spec.expected_candidate == key
