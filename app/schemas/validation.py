@@ -35,8 +35,9 @@ class ComparisonRequest(LogSelection):
 class DiagnosisRequest(LogSelection):
     effects: list[str] | None = Field(None, max_length=30, description="Effects to try (default: every applicable one)")
     recalibrate: list[ParameterName] | None = Field(None, max_length=10, description=(
-        "Existing parameters to try refitting, one candidate each (default: steering damping, "
-        "relaxation length, castor trail)"))
+        "Existing parameters to try refitting, one candidate each, each with the Gaussian prior the vehicle "
+        "declares in parameters.uncertainty (default: every parameter the vehicle declares uncertain; for a "
+        "vehicle declaring none, steering damping, relaxation length and castor trail)"))
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"vehicle_id": 1}]})
 
