@@ -463,7 +463,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, help="km/h (unless the file has it)")
     p.add_argument("--castor-trail-mm", type=float)
     p.add_argument("--n-modes", type=int)
-    p.add_argument("--n-real", type=int, default=0)
+    p.add_argument("--n-real", type=int, default=None, help="real exponential terms (default: chosen, 0-2)")
     p.add_argument("--baseline", choices=["offset", "drift", "none"], default="drift")
     p.add_argument("--window", help="start_s:stop_s (default: automatic)")
     _output_args(p)

@@ -272,7 +272,7 @@ def impulse_truth(start_s):
 
 
 def _impulse_window():
-    from ttw_core.io.logs import free_decay_window
+    from ttw_core.fitting.window import free_decay_window
     t, y, _, _ = impulse_record(0)
     return free_decay_window(t, {"steer_angle": y})
 

@@ -83,7 +83,8 @@ class FitWindow(RequestModel):
 
 class FitRequest(RequestModel):
     n_modes: Annotated[int, Field(ge=1, le=8)] | None = Field(None, description="Number of damped modes K (null: chosen by BIC)")
-    n_real: Annotated[int, Field(ge=0, le=4)] = Field(0, description="Real exponential terms R")
+    n_real: Annotated[int, Field(ge=0, le=4)] | None = Field(
+        None, description="Real exponential terms R, e.g. the capsize root (null: chosen with K, 0-2)")
     channels: list[Annotated[str, Field(max_length=64)]] | None = Field(None, min_length=1, max_length=8,
                                                                        description="Channels fitted jointly (default: every angle channel)")
     window: FitWindow | None = Field(None, description="Fit window [s] (default: the automatic free-decay window)")

@@ -264,6 +264,9 @@ def _invalid_reason(sol, spec: ModelSpec, dt: float, T: float, n_total: int, n_c
         return ""
     if sol.collapsed:
         return "a mode collapsed to a non-oscillatory pair (omega_d -> 0): a real term, not a mode"
+    lam = np.sort(sol.theta[2 * K:])
+    if lam.size >= 2 and np.min(np.diff(lam)) * T < 0.1:
+        return "two real terms coincide (a degenerate pair standing in for another term)"
     w = sol.theta[1:2 * K:2]
     if K and np.min(w) * T < math.pi:
         return (f"a mode at {np.min(w) / (2 * math.pi):.3g} Hz holds less than half a period in the window: "
@@ -397,9 +400,8 @@ def _unresolved_modes(cand: _Candidate, Yw, mask, dt) -> int:
     rules = RESOLUTION_RULES
     bad = 0
     for k in range(K):
-        s_, w_ = float(sol.theta[2 * k]), float(sol.theta[2 * k + 1])
-        wn = math.hypot(s_, w_)
-        se_s, se_w = _se(cov[2 * k, 2 * k]), _se(cov[2 * k + 1, 2 * k + 1])
+        w_ = float(sol.theta[2 * k + 1])
+        se_w = _se(cov[2 * k + 1, 2 * k + 1])
         snr = 0.0
         for c in range(C):
             a, b = float(sol.L[2 * k, c]), float(sol.L[2 * k + 1, c])
@@ -491,9 +493,9 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     the (K, R-1) fit plus a greedy real term, periodogram peaks) and scored by
     BIC = ``N ln(RSS/N) + P ln N`` (N finite samples over all channels, RSS
     noise-weighted, P all free parameters). A fit is a candidate only if it
-    converged, no mode collapsed to a real pair, every mode holds at least half
-    a period in the window, and every damped frequency is below 90 % of the
-    Nyquist frequency; the rejected fits are listed in ``order.candidates``
+    converged, no mode collapsed to a real pair, no two real terms coincide,
+    every mode holds at least half a period in the window, and every damped
+    frequency is below 90 % of the Nyquist frequency; the rejected fits are listed in ``order.candidates``
     with the reason. The search over K stops at the first local minimum of
     the best valid BIC. The valid fits are then rescored with the effective
     sample size of the chosen fit's residual, ``N_eff ln(RSS/N) + P ln N_eff``
@@ -727,7 +729,16 @@ def _assemble_result(Y, valid, sig, t, dt, names, units, spec, sol, valid_fit, c
             sl = slice(m + c * p, m + (c + 1) * p)
             G[sl, sl] = Dinv
         if n_params:
-            cov_w = G @ cov_w @ G.T
+            # Undetermined directions carry inf variances: transform the finite part, keep the infs
+            # (a coefficient mixed with an undetermined one stays undetermined).
+            bad = ~np.isfinite(np.diag(cov_w))
+            fin = np.where(np.isfinite(cov_w), cov_w, 0.0)
+            fin[bad, :] = 0.0
+            fin[:, bad] = 0.0
+            cov_w = G @ fin @ G.T
+            Ga = np.abs(G)
+            spread = ((Ga > 1e-6 * Ga.max(axis=1, keepdims=True)) @ bad.astype(float)) > 0
+            cov_w[np.diag_indices_from(cov_w)] = np.where(spread, np.inf, np.diag(cov_w))
     L = Lw * sig[None, :]
     scale = np.concatenate([np.ones(m)] + [np.full(p, sig[c]) for c in range(C)])
     cov = cov_w * np.outer(scale, scale) if n_params else cov_w

@@ -1,4 +1,4 @@
-"""Track-test logs: read, validate, write; find the impulse and the free decay.
+"""Track-test logs: read, validate, write (the hit and the free decay: :mod:`ttw_core.fitting.window`).
 
 The track tests of Amati et al. (2011), Sect. 4: the rider releases the
 handlebar at constant speed and hits it; steer angle delta and tilt-lever angle
@@ -29,8 +29,8 @@ non-uniform time (each step within ``TIME_STEP_TOLERANCE`` = 1 % of the median
 step); fewer than ``MIN_SAMPLES`` = 200 samples; a missing or unknown unit
 suffix; an unknown column (unless ``extra_columns="ignore"``); a file over
 ``max_bytes`` (50 MiB by default); missing or non-finite ``speed_kmh``. NaN/inf in
-a signal is allowed in the file and refused only inside the analysed window
-(:func:`check_window`).
+a signal is allowed in the file; inside the analysed window the fit masks it and
+says so (:func:`ttw_core.fitting.window.window_rows`).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Literal, Mapping, Union
+from typing import Any, BinaryIO, Literal, Union
 
 import numpy as np
 
@@ -49,9 +49,8 @@ from ..units import KMH_PER_MPS
 
 __all__ = [
     "ANGLE_SIGNALS", "SIGNALS", "MIN_SAMPLES", "TIME_STEP_TOLERANCE", "DEFAULT_MAX_BYTES",
-    "LogFormatError", "TrackLog", "ImpulseInfo",
-    "read_csv", "read_mat", "read_log", "write_csv",
-    "detect_impulse", "free_decay_window", "check_window", "check_time",
+    "LogFormatError", "TrackLog",
+    "read_csv", "read_mat", "read_log", "write_csv", "check_time", "window_indices",
 ]
 
 #: Signal names -> (SI unit, accepted file suffixes with their factor to SI).
@@ -671,177 +670,6 @@ def write_csv(log: TrackLog, path: str | os.PathLike | None = None, *, angle_uni
     return text
 
 
-# ---------------------------------------------------------------------------------------------
-# Impulse and free-decay window
-# ---------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class ImpulseInfo:
-    """Where the hit on the handlebar is.
-
-    Attributes
-    ----------
-    time_s : the impulse: the torque peak (``method="torque_peak"``) or the
-        onset of the response (``method="signal_onset"``) [s].
-    index : sample index of ``time_s``.
-    source_channel : channel the detection used.
-    method : ``"torque_peak"`` or ``"signal_onset"``.
-    end_time_s : where the forced part ends and the free decay begins [s]: the
-        end of the torque pulse, or the first extremum of the response.
-    end_index : sample index of ``end_time_s``.
-    """
-
-    time_s: float
-    index: int
-    source_channel: str
-    method: str
-    end_time_s: float
-    end_index: int
-
-
-def _as_arrays(log_or_time, channels) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    if isinstance(log_or_time, TrackLog):
-        return log_or_time.time_s, dict(log_or_time.channels)
-    if channels is None:
-        raise ValueError("channels (name -> array) is required when a time vector is passed instead of a TrackLog")
-    t = np.asarray(log_or_time, dtype=float)
-    chans = {k: np.asarray(v, dtype=float) for k, v in channels.items()}
-    for k, v in chans.items():
-        if v.shape != t.shape:
-            raise ValueError(f"channel {k!r} has shape {v.shape}, time_s has {t.shape}")
-    return t, chans
-
-
-def noise_sigma(y: np.ndarray) -> float:
-    """Robust white-noise level from second differences: MAD / 0.6745 / sqrt(6)."""
-    d2 = np.diff(y, 2)
-    d2 = d2[np.isfinite(d2)]
-    if d2.size == 0:
-        return 0.0
-    return float(np.median(np.abs(d2 - np.median(d2))) / 0.6745 / math.sqrt(6.0))
-
-
-def _filled(y: np.ndarray) -> np.ndarray:
-    y = np.asarray(y, dtype=float)
-    if np.all(np.isfinite(y)):
-        return y
-    fill = np.nanmedian(y) if np.any(np.isfinite(y)) else 0.0
-    return np.where(np.isfinite(y), y, fill)
-
-
-def _response_channel(chans: Mapping[str, np.ndarray]) -> str:
-    for name in ("steer_angle", "tilt_lever_angle", "roll_angle"):
-        if name in chans:
-            return name
-    names = [k for k in chans if k != "steer_torque"]
-    if not names:
-        raise ValueError("no response channel (an angle) to detect the impulse from")
-    return names[0]
-
-
-def detect_impulse(log_or_time: TrackLog | np.ndarray, channels: Mapping[str, np.ndarray] | None = None
-                   ) -> ImpulseInfo:
-    """Find the hit on the handlebar.
-
-    With a ``steer_torque`` channel: the impulse is the largest excursion of the
-    torque from its median; the pulse ends where the excursion falls below
-    ``max(5 %`` of the peak, ``5`` noise sigmas``)``.
-
-    Otherwise, from ``steer_angle`` (else the first angle channel): the
-    reference is the straight line through the medians of the first 5 % (the
-    quiet pre-trigger) and the last 10 % of the record (the decayed tail), so a
-    drift is not mistaken for a response; the excursion must exceed 8 noise
-    sigmas. The first lobe of the response is the first time the excursion
-    exceeds half its maximum; the onset is the last sample before it where the
-    excursion is below ``max(10 %`` of the maximum, ``4`` noise sigmas``)``; the
-    forced part is taken to end at the extremum of the first lobe (a hand
-    impulse is shorter than the rise to the first peak).
-
-    Parameters
-    ----------
-    log_or_time : a TrackLog, or the (n,) time vector [s] with ``channels``.
-    channels : name -> (n,) signals, when a time vector is passed.
-
-    Returns
-    -------
-    ImpulseInfo
-
-    Raises
-    ------
-    ValueError
-        when the record holds no excursion above the noise.
-    """
-    t, chans = _as_arrays(log_or_time, channels)
-    n = t.size
-    if "steer_torque" in chans:
-        tau = _filled(chans["steer_torque"])
-        e = np.abs(tau - np.median(tau))
-        pk = int(np.argmax(e))
-        thr = max(0.05 * e[pk], 5.0 * noise_sigma(tau))
-        if e[pk] <= thr:
-            raise ValueError("steer_torque shows no impulse above its noise")
-        after = np.flatnonzero(e[pk:] < thr)
-        end = pk + int(after[0]) if after.size else n - 1
-        return ImpulseInfo(float(t[pk]), pk, "steer_torque", "torque_peak", float(t[end]), end)
-    name = _response_channel(chans)
-    y = _filled(chans[name])
-    n_pre, n_tail = max(20, n // 20), max(20, n // 10)
-    t_pre, t_tail = float(np.median(t[:n_pre])), float(np.median(t[-n_tail:]))
-    y_pre, y_tail = float(np.median(y[:n_pre])), float(np.median(y[-n_tail:]))
-    ref = y_pre + (y_tail - y_pre) * (t - t_pre) / (t_tail - t_pre)
-    e = np.abs(y - ref)
-    sig = noise_sigma(y)
-    emax = float(e.max())
-    if emax <= 8.0 * sig:
-        raise ValueError(f"{name} shows no response above its noise (peak excursion {emax:.3g}, "
-                         f"noise {sig:.3g}); pass window=(start_s, stop_s)")
-    i_half = int(np.flatnonzero(e > 0.5 * emax)[0])
-    thr = max(0.1 * emax, 4.0 * sig)
-    below = np.flatnonzero(e[:i_half] < thr)
-    onset = int(below[-1]) + 1 if below.size else 0
-    # The first lobe ends where the excursion swings back below a quarter of its maximum.
-    back = np.flatnonzero(e[i_half:] < 0.25 * emax)
-    lobe_end = i_half + int(back[0]) if back.size else n - 1
-    first_peak = i_half + int(np.argmax(e[i_half:lobe_end + 1]))
-    return ImpulseInfo(float(t[onset]), onset, name, "signal_onset", float(t[first_peak]), first_peak)
-
-
-def free_decay_window(log_or_time: TrackLog | np.ndarray, channels: Mapping[str, np.ndarray] | None = None, *,
-                      impulse: ImpulseInfo | None = None, min_samples: int = MIN_SAMPLES) -> tuple[float, float]:
-    """The free decay after the impulse, ``(start_s, stop_s)`` [s].
-
-    start: ``impulse.end_time_s`` (:func:`detect_impulse`). stop: the response
-    (every angle channel, measured from the median of the last 10 % of the
-    record) is last above 5 noise sigmas at ``t_last``; the window runs to
-    ``t_last + max(0.5 s, (t_last - start))``, capped at the end of the record,
-    and is at least ``min_samples`` long (ValueError when the record ends
-    sooner). Override it with an explicit window when the record says otherwise.
-    """
-    t, chans = _as_arrays(log_or_time, channels)
-    n = t.size
-    imp = impulse if impulse is not None else detect_impulse(t, chans)
-    i0 = imp.end_index
-    last = i0
-    for name, y in chans.items():
-        if name == "steer_torque":
-            continue
-        y = _filled(y)
-        ref = float(np.median(y[-max(20, n // 10):]))
-        sig = noise_sigma(y)
-        above = np.flatnonzero(np.abs(y[i0:] - ref) > 5.0 * sig)
-        if above.size:
-            last = max(last, i0 + int(above[-1]))
-    dt = float(np.median(np.diff(t)))
-    extra = max(int(round(0.5 / dt)), last - i0)
-    i1 = min(n - 1, last + extra)
-    if i1 - i0 + 1 < min_samples:
-        i1 = min(n - 1, i0 + min_samples - 1)
-    if i1 - i0 + 1 < min_samples:
-        raise ValueError(f"only {n - i0} samples follow the impulse ({imp.method} at t = {imp.time_s:.6g} s); "
-                         f"at least {min_samples} are needed: the record must hold the free decay")
-    return float(t[i0]), float(t[i1])
-
-
 def window_indices(time_s: np.ndarray, window: tuple[float, float]) -> tuple[int, int]:
     """Slice bounds ``[i0, i1)`` of the samples with ``start <= t <= stop``."""
     start, stop = (float(w) for w in window)
@@ -855,27 +683,4 @@ def window_indices(time_s: np.ndarray, window: tuple[float, float]) -> tuple[int
     if i0 >= t.size or i1 <= 0:
         raise LogFormatError(f"window {window!r} lies outside the record [{t[0]:.6g}, {t[-1]:.6g}] s",
                              field="window")
-    return i0, i1
-
-
-def check_window(time_s: np.ndarray, channels: Mapping[str, np.ndarray], window: tuple[float, float] | None,
-                 *, min_samples: int = MIN_SAMPLES) -> tuple[int, int]:
-    """Slice bounds of the analysed window, refusing NaN/inf or too few samples in it.
-
-    Raises :class:`LogFormatError` (field ``"window"``) naming the column and
-    the first bad sample.
-    """
-    t = np.asarray(time_s, dtype=float)
-    i0, i1 = (0, t.size) if window is None else window_indices(t, window)
-    if i1 - i0 < min_samples:
-        raise LogFormatError(f"the window holds {i1 - i0} samples; at least {min_samples} are needed",
-                             field="window")
-    for name, y in channels.items():
-        seg = np.asarray(y, dtype=float)[i0:i1]
-        bad = np.flatnonzero(~np.isfinite(seg))
-        if bad.size:
-            i = i0 + int(bad[0])
-            raise LogFormatError(f"{name} is {float(seg[bad[0]])!r} at sample {i} (t = {t[i]:.6g} s), inside the "
-                                 f"analysed window; {bad.size} non-finite samples in the window",
-                                 field="window", row=i, column=name)
     return i0, i1

@@ -2,7 +2,7 @@
 
 >>> from ttw_core.models import get_model_class, MODELS
 >>> sorted(MODELS)
-['sharp71_equivalent', 'whipple_benchmark']
+['sharp71_equivalent', 'ttw_multibody', 'whipple_benchmark']
 """
 
 from __future__ import annotations

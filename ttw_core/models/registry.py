@@ -5,7 +5,7 @@ imports it. A new model is added by importing its class here and listing it in
 :data:`MODELS`.
 
 >>> sorted(MODELS)
-['sharp71_equivalent', 'whipple_benchmark']
+['sharp71_equivalent', 'ttw_multibody', 'whipple_benchmark']
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ from typing import Any, Mapping, Sequence
 
 from .base import Model
 from .sharp71 import Sharp71Equivalent
+from .ttw16 import TTWMultibody
 from .whipple import WhippleBenchmark
 
-MODELS: Mapping[str, type[Model]] = MappingProxyType({cls.name: cls for cls in (Sharp71Equivalent, WhippleBenchmark)})
+MODELS: Mapping[str, type[Model]] = MappingProxyType({cls.name: cls for cls in (Sharp71Equivalent, TTWMultibody, WhippleBenchmark)})
 
 
 def get_model_class(name: str) -> type[Model]:

@@ -7,7 +7,9 @@ The validation loop recalibrates exactly these, each with its Gaussian prior
 ``TTW_UNCERTAINTY`` and ``MEIJAARD2007_UNCERTAINTY`` below; they are engineering
 judgements of how well such a quantity is measured, not values from the papers.
 
->>> from ttw_core.params.presets import get_preset
+>>> from ttw_core.params.presets import get_preset, presets_of
+>>> sorted(presets_of("ttw_multibody"))
+['ttw16_ct15', 'ttw16_ct29', 'ttw16_ct46']
 >>> round(get_preset("ttw_ct29").params.e1_m, 4)   # Table 4: e1 = 0.0287 m
 0.0287
 """
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 
 from .base import ParameterSet
 from .ttw import EquivalentMotorcycleParameters
+from .ttw16 import TTW16Parameters
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,24 @@ MEIJAARD2007_UNCERTAINTY: dict[str, Uncertainty] = {
 }
 
 
+#: 16-DOF multibody TTW (Tables 1, 3 and the assumptions of ttw_core.params.ttw16): standard deviations and why.
+TTW16_UNCERTAINTY: dict[str, Uncertainty] = {
+    "Jx_kgm2": Uncertainty(12.9, "10 %: roll inertia (about the ground line), as for the equivalent model"),
+    "Jxz_kgm2": Uncertainty(5.0, "25 %: product of inertia from tilted-axis swing tests"),
+    "cg_height_m": Uncertainty(0.02, "2 cm: centre-of-mass height from axle loads on a tilted platform"),
+    "front_wheel_polar_inertia_kgm2": Uncertainty(0.047, "10 %: spin inertia of each front wheel"),
+    "rear_wheel_polar_inertia_kgm2": Uncertainty(0.0475, "10 %: spin inertia of the rear wheel"),
+    "cornering_stiffness_per_load": Uncertainty(1.0, "13 %: cornering stiffness per load, generic tyre data"),
+    "camber_stiffness_per_load": Uncertainty(0.15, "15 %: camber stiffness per load, generic tyre data"),
+    "aligning_stiffness_per_load_m": Uncertainty(0.04, "20 %: aligning coefficient, the least certain"),
+    "relaxation_length_m": Uncertainty(0.01, "40 %: Table 4's small value; depends on load and speed"),
+    "steer_damping_Nms_per_rad": Uncertainty(5.0, "30 %: identified on track with a purely viscous law"),
+    "castor_trail_m": Uncertainty(0.003, "3 mm: contact patch centre uncertain by a few mm"),
+    "front_tyre_radial_stiffness_N_per_m": Uncertainty(4.0e4, "25 %: not legible in Table 1, an assumption"),
+    "rear_tyre_radial_stiffness_N_per_m": Uncertainty(4.5e4, "25 %: not legible in Table 1, an assumption"),
+}
+
+
 def _sd(table: dict[str, Uncertainty]) -> dict[str, float]:
     return {k: u.sd for k, u in table.items()}
 
@@ -86,6 +107,16 @@ def _ttw(trail_mm: int) -> Preset:
     )
 
 
+def _ttw16(trail_mm: int) -> Preset:
+    return Preset(
+        name=f"ttw16_ct{trail_mm}",
+        model="ttw_multibody",
+        description=f"TTW tilting tricycle, 16-DOF multibody model, castor trail {trail_mm} mm, tilting lever free",
+        source="Amati et al. 2011, VSD 49(6), Sect. 2-3, Tables 1, 3 (missing values: see ttw_core.params.ttw16.ASSUMPTIONS)",
+        params=TTW16Parameters(castor_trail_m=trail_mm / 1000.0, uncertainty=_sd(TTW16_UNCERTAINTY)),
+    )
+
+
 def _build() -> dict[str, Preset]:
     presets = {p.name: p for p in (_ttw(15), _ttw(29), _ttw(46))}
     try:
@@ -99,6 +130,7 @@ def _build() -> dict[str, Preset]:
         source="Meijaard et al. 2007, Proc. R. Soc. A 463, Table 1",
         params=Meijaard2007Parameters(uncertainty=_sd(MEIJAARD2007_UNCERTAINTY)),
     )
+    presets.update({p.name: p for p in (_ttw16(15), _ttw16(29), _ttw16(46))})
     return presets
 
 
@@ -111,3 +143,8 @@ def get_preset(name: str) -> Preset:
         return PRESETS[name]
     except KeyError:
         raise KeyError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}") from None
+
+
+def presets_of(model: str) -> dict[str, Preset]:
+    """The presets of one model (e.g. ``"ttw_multibody"``)."""
+    return {name: p for name, p in PRESETS.items() if p.model == model}

@@ -80,7 +80,7 @@ from ..models.base import Model
 from .compare import Comparison, comparison_from_fit
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, fit_logs
 from .parameters import FreeParameter, declared_uncertainty, resolve
-from .residuals import effective_samples, spectrum_peaks
+from .residuals import effective_samples
 
 EVIDENCE_THRESHOLD = 10.0
 #: Residual-evaluation budget of a candidate fitted through the nonlinear path (each

@@ -35,7 +35,8 @@ import numpy as np
 import scipy.optimize
 import scipy.sparse
 
-from ..io.logs import TrackLog, detect_impulse
+from ..fitting.window import detect_impulse
+from ..io.logs import TrackLog
 from ..models.base import Model
 from ..simulation import HalfSinePulse, simulate
 from .parameters import FreeParameter, apply_values

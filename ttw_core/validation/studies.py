@@ -166,21 +166,17 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
     if mechanism is not None:
         sysn = model.nonlinear_system(speed_mps)
         rhs = mechanism.wrap(sysn, u)
-        jac = None
         n = len(sysn.state_names)
     elif linear:
         E, A, B = model.descriptor([speed_mps])
         Ad = np.linalg.solve(E[0], A[0]); Bd = np.linalg.solve(E[0], B[0])[:, 0]
         rhs = lambda t, x: Ad @ x + Bd * u(t)  # noqa: E731
-        jac = lambda t, x: Ad  # noqa: E731
         n = Ad.shape[0]
-        names = model.state_names
         _, _, Cy = model.output_matrix(speed_mps)
         out_names = model.output_matrix(speed_mps)[0]
     else:
         sysn = model.nonlinear_system(speed_mps)
         rhs = lambda t, x: sysn.rhs(t, x, np.array([u(t)]))  # noqa: E731
-        jac = None
         n = len(sysn.state_names)
     # a friction law switches (nearly) discontinuously: a tight rtol would only make the steps tiny there
     rtol, atol = (1e-10, 1e-13) if mechanism is None else (1e-8, 1e-11)

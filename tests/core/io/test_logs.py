@@ -23,7 +23,7 @@ from ttw_core.io import (
     read_mat,
     write_csv,
 )
-from ttw_core.io.logs import check_window
+from ttw_core.io import check_window
 
 DEG = math.pi / 180.0
 

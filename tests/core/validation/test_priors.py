@@ -10,7 +10,7 @@ import pytest
 
 from ttw_core.io import TrackLog
 from ttw_core.models import build_model
-from ttw_core.params.presets import MEIJAARD2007_UNCERTAINTY, PRESETS, TTW_UNCERTAINTY, get_preset
+from ttw_core.params.presets import MEIJAARD2007_UNCERTAINTY, PRESETS, TTW16_UNCERTAINTY, TTW_UNCERTAINTY, get_preset
 from ttw_core.simulation import HalfSinePulse, simulate
 from ttw_core.validation import fit_logs, resolve
 from ttw_core.validation.diagnose import DEFAULT_RECALIBRATION, candidate_specs, criterion, recalibration_names
@@ -25,7 +25,8 @@ def _model(params=None):
 @pytest.mark.parametrize("name", sorted(PRESETS))
 def test_every_preset_declares_documented_uncertainties(name):
     params = PRESETS[name].params
-    table = MEIJAARD2007_UNCERTAINTY if name.startswith("meijaard") else TTW_UNCERTAINTY
+    table = {"whipple_benchmark": MEIJAARD2007_UNCERTAINTY, "sharp71_equivalent": TTW_UNCERTAINTY,
+             "ttw_multibody": TTW16_UNCERTAINTY}[PRESETS[name].model]
     assert params.uncertainty == {k: u.sd for k, u in table.items()}
     for key, u in table.items():
         value = getattr(params, key)
