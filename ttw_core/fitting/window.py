@@ -55,6 +55,10 @@ HIGHPASS_HZ = 0.4
 #: The window ends STOP_MARGIN_S after the oscillation was last above STOP_SIGMAS noise sigmas.
 STOP_SIGMAS = 5.0
 STOP_MARGIN_S = 0.5
+#: Smoothing lengths of the rate tried in turn, in units of RATE_WINDOW_S.
+RATE_WINDOW_SCALES = (1, 4, 16)
+#: On a smoothed rate, the hit's rate must stay above half its peak for less than this in all [s].
+HIT_LOBE_MAX_S = 0.3
 #: The hit must exceed this many rate-noise sigmas.
 DETECT_SIGMAS = 8.0
 
@@ -157,7 +161,7 @@ def _response_channel(chans: Mapping[str, np.ndarray]) -> str:
     return names[0]
 
 
-def _rate(y: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+def _rate(y: np.ndarray, dt: float, window_s: float = RATE_WINDOW_S) -> tuple[np.ndarray, float]:
     """Savitzky-Golay rate [unit/s] and the sd it has for the record's noise alone.
 
     The noise of y is the larger of the second-difference estimate and the
@@ -166,7 +170,7 @@ def _rate(y: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
     """
     from scipy.signal import savgol_coeffs, savgol_filter
 
-    w = max(5, int(round(RATE_WINDOW_S / dt)) | 1)
+    w = max(5, int(round(window_s / dt)) | 1)
     steps = np.abs(np.diff(y))
     steps = steps[steps > 1e-12 * max(float(np.max(np.abs(y))), 1e-300)]
     q = float(np.percentile(steps, 5)) if steps.size else 0.0
@@ -175,6 +179,11 @@ def _rate(y: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         return np.gradient(y, dt), sig_y * math.sqrt(2.0) / dt
     h = savgol_coeffs(w, 2, deriv=1, delta=dt)
     return savgol_filter(y, w, 2, deriv=1, delta=dt), sig_y * float(np.sqrt(np.sum(h ** 2)))
+
+
+def _burst_s(r: np.ndarray, rmax: float, dt: float) -> float:
+    """Total time [s] the rate spends above half of ``rmax`` (seconds for a drift, a few lobes for a hit)."""
+    return float(np.count_nonzero(np.abs(r) > 0.5 * rmax)) * dt
 
 
 def detect_impulse(log_or_time: TrackLog | np.ndarray, channels: Mapping[str, np.ndarray] | None = None
@@ -210,8 +219,20 @@ def detect_impulse(log_or_time: TrackLog | np.ndarray, channels: Mapping[str, np
     name = _response_channel(chans)
     y = _filled(chans[name])
     dt = float(np.median(np.diff(t)))
-    r, r_sig = _rate(y, dt)
-    rmax = float(np.max(np.abs(r)))
+    # A small, slow hit (low speed, heavy damping) can hide in the 11 ms rate's noise: the rate is then
+    # smoothed over 4 and 16 times longer (its noise falls as the window^-1.5) before giving up.
+    # On a smoothed rate a drift or the capsize creep would stand out too, so there the response must also
+    # be brief: above half its peak rate for less than HIT_LOBE_MAX_S in all.
+    for scale in RATE_WINDOW_SCALES:
+        r, r_sig = _rate(y, dt, RATE_WINDOW_S * scale)
+        rmax = float(np.max(np.abs(r)))
+        if rmax > DETECT_SIGMAS * max(r_sig, 1e-300) and (scale == 1 or _burst_s(r, rmax, dt) < HIT_LOBE_MAX_S):
+            break
+    else:
+        r, r_sig = _rate(y, dt)
+        raise ValueError(f"{name} shows no response above its noise (peak rate {float(np.max(np.abs(r))):.3g}, "
+                         f"rate noise {r_sig:.3g} per s, nor a brief burst on a smoother rate); "
+                         "pass window=(start_s, stop_s)")
     # The hit is the first rate lobe above half the largest rate (the rebound after it can be larger).
     first = int(np.flatnonzero(np.abs(r) > 0.5 * rmax)[0]) if rmax > 0 else 0
     sgn0 = math.copysign(1.0, r[first])

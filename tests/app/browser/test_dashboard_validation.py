@@ -12,6 +12,8 @@ import json
 
 import pytest
 
+from ttw_core.params.presets import get_preset
+
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(150)]
 
 STUDY = "steer_damping_mismatch"
@@ -54,8 +56,8 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash):
     assert page.locator("#val-failures li").count() >= 1  # where it fails
     dash.wait_plot("#val-windows")
 
-    # the recalibrations and two linear effects compete (every effect is another joint fit over the five
-    # logs; all eight take ~40 s on 2 cores, these two keep the run to ~15 s)
+    # the recalibrations of the declared uncertain parameters and two linear effects compete (every
+    # candidate is another joint fit over the five logs; two effects keep the run short)
     page.click("#diag-effects-none")
     for effect in EFFECTS:
         page.check(f"#diag-effects input[value='{effect}']")
@@ -67,7 +69,9 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash):
     assert "steer_damping_Nms_per_rad" in dash.text("#diag-verdict")
     ranked = page.locator("#diag-candidates tbody tr").evaluate_all("rows => rows.map(r => r.dataset.candidate)")
     assert ranked[0] == "steer_damping_Nms_per_rad"
-    assert set(EFFECTS) <= set(ranked) and len(ranked) == 5  # two effects, three recalibrations
+    # the two effects and one recalibration per parameter the preset declares uncertain
+    declared = get_preset("ttw_ct29").params.uncertainty
+    assert set(EFFECTS) <= set(ranked) and set(declared) <= set(ranked) and len(ranked) == len(EFFECTS) + len(declared)
     best = page.locator("#diag-candidates tbody tr").first
 
     best.locator("[data-accept]").click()
