@@ -9,26 +9,16 @@ like 1/stiffness (first order), which is what a penalty-like contact model does.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+import meijaard2007_reference as ref  # beside this file, as in test_sharp71.py
+
 from ttw_core.models.ttw16_bicycle import bicycle_system, whipple_roots
 
 
-def _load_reference():
-    """The reference module by path (works in every pytest import mode)."""
-    path = Path(__file__).with_name("meijaard2007_reference.py")
-    spec = importlib.util.spec_from_file_location("meijaard2007_reference", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
-
-ref = _load_reference()
 
 SPEEDS = (2.0, 3.0, 5.0, 6.0, 8.0)
 
