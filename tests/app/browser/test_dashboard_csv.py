@@ -31,3 +31,4 @@ def test_decay_rate_csv_neutralises_formula_names(dash):
     names = {r[0] for r in rows[1:]}
     assert names == {"'" + name}
     assert any(float(r[4]) < 0 for r in rows[1:])    # negative numbers are not prefixed
+    dash.server.api("DELETE", f"/vehicles/{v['id']}")  # the session's server is shared: leave no such name behind

@@ -92,8 +92,12 @@ function leafRow(root, name, schema, path) {
  * JSON: it is not a number to edit, and it is never sent back as an edit. */
 function mapRow(name, schema, path) {
   const value = getPath(state.base, path);
-  const text = value && Object.keys(value).length ? JSON.stringify(value) : "none";
-  return el("tr", { class: "map", title: schema.description || "", dataset: { path: path.join("."), loc: ["parameters", ...path].join(".") } },
+  const keys = value ? Object.keys(value) : [];
+  // One line in the form ("12 declared"); the full map (name: sd) in the tooltip.
+  const text = keys.length ? `${keys.length} declared` : "none";
+  const full = keys.map((k) => `${k}: ${value[k]}`).join("\n");
+  return el("tr", { class: "map", title: [schema.description || "", full].filter(Boolean).join("\n"),
+                    dataset: { path: path.join("."), loc: ["parameters", ...path].join(".") } },
     el("td", { class: "name" }, el("code", { text: name })),
     el("td", { class: "sym", text: "" }),
     el("td", { class: "value" }, el("code", { text })),
