@@ -122,7 +122,7 @@ def core_baseline(repeats: int = 30) -> float:
     times = []
     for i in range(repeats):
         model = build_model(p.model, p.params)
-        v = np.linspace(10 + i * 1e-3, 120, N_SPEEDS) / 3.6
+        v = np.linspace(15 + i * 1e-3, 120, N_SPEEDS) / 3.6
         t0 = time.perf_counter()
         stability.eigen_sweep(model, v)
         times.append(time.perf_counter() - t0)
@@ -130,7 +130,7 @@ def core_baseline(repeats: int = 30) -> float:
 
 
 def sweep_body(i: int | None) -> bytes:
-    start = 10.0 if i is None else 10.0 + (i + 1) * 1e-4  # a new grid, hence a new cache key, per request
+    start = 15.0 if i is None else 15.0 + (i + 1) * 1e-4  # a new grid, hence a new cache key, per request
     return json.dumps({"preset": "ttw_ct29",
                        "speeds_kmh": {"start": start, "stop": start + 99.0, "step": 1.0}}).encode()
 
