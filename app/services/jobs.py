@@ -31,6 +31,7 @@ import logging
 import os
 import socket
 import threading
+import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -334,6 +335,15 @@ def _child_init(url: str, version: str, owner: str, parent_pid: int) -> None:
         os.environ.setdefault(var, "1")
     db = create_database(url, pool_size=2)
     _CHILD = JobRunner(db, ResultStore(db, memory_entries=0, version=version), owner, parent_pid)
+    # A server killed with SIGKILL cannot shut its pool down: the worker leaves when its parent is gone
+    # (it is re-parented), instead of idling on as an orphan. Its running job is failed at the next start.
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True, name="ttw-parent-watch").start()
+
+
+def _exit_with_parent(parent_pid: int, interval_s: float = 1.0) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(interval_s)
+    os._exit(0)
 
 
 def _child_run(job_id: str) -> None:

@@ -190,3 +190,55 @@ def test_an_idle_keep_alive_connection_outlives_common_client_expiry(server):
         assert r.status == 200
     finally:
         conn.close()
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list child processes")
+def test_job_worker_processes_leave_when_the_server_is_killed(tmp_path):
+    """SIGKILL of the server (no shutdown) must not leave its job worker processes running as orphans."""
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
+    env.update(TTW_DATA_DIR=str(tmp_path / "data"), PYTHONPATH=str(ROOT), TTW_LOG_LEVEL="warning",
+               OPENBLAS_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port",
+                             str(port)], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    srv = Server(port)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if srv.request("GET", "/health", timeout=2)[0] == 200:
+                    break
+            except OSError:
+                pass
+            assert proc.poll() is None and time.monotonic() < deadline, "server did not start"
+            time.sleep(0.1)
+        status, acc = srv.request("POST", "/analyses/root-locus?background=true",
+                                  {"preset": "ttw_ct29", "speeds_kmh": [20, 40, 60]})
+        assert status == 202, acc
+        assert _wait(srv, acc["status_url"], timeout_s=60)["state"] == "succeeded"
+        workers = [c for c in _children(proc.pid)
+                   if "spawn_main" in open(f"/proc/{c}/cmdline").read().replace("\0", " ")]
+        assert workers, "the job did not run in a worker process"
+    finally:
+        proc.kill()
+        proc.wait(timeout=20)
+    deadline = time.monotonic() + 15
+    alive = workers
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.25)
+        alive = [w for w in alive if os.path.exists(f"/proc/{w}") and
+                 open(f"/proc/{w}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, f"worker processes {alive} outlived the killed server"
