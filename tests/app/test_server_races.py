@@ -51,27 +51,31 @@ class Server:
             conn.close()
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("races")
+def _start(tmp, argv: list[str], **env_extra: str) -> tuple[subprocess.Popen, "Server"]:
+    """A real server on 127.0.0.1 in ``tmp`` (its own SQLite database), once /health answers."""
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
-    env.update(TTW_DATA_DIR=str(tmp / "data"), PYTHONPATH=str(ROOT), TTW_JOB_WORKERS="2", TTW_LOG_LEVEL="warning",
-               OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1", "--port", str(port)],
+    env.update(TTW_DATA_DIR=str(tmp / "data"), PYTHONPATH=str(ROOT), TTW_LOG_LEVEL="warning",
+               OPENBLAS_NUM_THREADS="1", **env_extra)
+    proc = subprocess.Popen([sys.executable, "-m", *argv, "--host", "127.0.0.1", "--port", str(port)],
                             cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     srv = Server(port)
     deadline = time.monotonic() + 60
     while True:
         try:
             if srv.request("GET", "/health", timeout=2)[0] == 200:
-                break
+                return proc, srv
         except OSError:
             pass
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
             raise AssertionError(proc.stderr.read().decode()[-3000:])
         time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    proc, srv = _start(tmp_path_factory.mktemp("races"), ["app.cli", "serve"], TTW_JOB_WORKERS="2")
     yield srv
     proc.send_signal(signal.SIGINT)
     try:
@@ -208,23 +212,8 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list child processes")
 def test_job_worker_processes_leave_when_the_server_is_killed(tmp_path):
     """SIGKILL of the server (no shutdown) must not leave its job worker processes running as orphans."""
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
-    env.update(TTW_DATA_DIR=str(tmp_path / "data"), PYTHONPATH=str(ROOT), TTW_LOG_LEVEL="warning",
-               OPENBLAS_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port",
-                             str(port)], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    srv = Server(port)
+    proc, srv = _start(tmp_path, ["uvicorn", "app.main:app"])
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if srv.request("GET", "/health", timeout=2)[0] == 200:
-                    break
-            except OSError:
-                pass
-            assert proc.poll() is None and time.monotonic() < deadline, "server did not start"
-            time.sleep(0.1)
         status, acc = srv.request("POST", "/analyses/root-locus?background=true",
                                   {"preset": "ttw_ct29", "speeds_kmh": [20, 40, 60]})
         assert status == 202, acc
