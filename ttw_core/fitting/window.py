@@ -26,7 +26,8 @@ roll.
   ``STOP_MARGIN_S``, capped at the record's end. After that point the record
   holds only drift, creep and quantised noise.
   :func:`free_decay_window` returns its ``(start_s, stop_s)``.
-* :func:`check_window` refuses NaN/inf inside an analysed window, naming the
+* :func:`window_indices` gives the slice of the samples in ``(start_s, stop_s)``;
+  :func:`check_window` refuses NaN/inf inside an analysed window, naming the
   column and row; :func:`window_rows` instead lists the non-finite rows so that
   a fit can mask them (the Eq. 9 fit does, and says so in its notes).
 """
@@ -39,11 +40,11 @@ from typing import Mapping
 
 import numpy as np
 
-from ..io.logs import MIN_SAMPLES, LogFormatError, TrackLog, window_indices
+from ..io.logs import MIN_SAMPLES, LogFormatError, TrackLog
 
 __all__ = [
     "ImpulseInfo", "DecayWindow", "detect_impulse", "decay_window", "free_decay_window", "check_window",
-    "window_rows", "noise_sigma",
+    "window_rows", "window_indices", "noise_sigma",
 ]
 
 #: Savitzky-Golay window of the rate used to find the hit [s].
@@ -342,4 +343,20 @@ def check_window(time_s: np.ndarray, channels: Mapping[str, np.ndarray], window:
             raise LogFormatError(f"{name} is {float(seg[bad[0]])!r} at sample {i} (t = {t[i]:.6g} s), inside the "
                                  f"analysed window; {bad.size} non-finite samples in the window",
                                  field="window", row=i, column=name)
+    return i0, i1
+
+
+def window_indices(time_s: np.ndarray, window: tuple[float, float]) -> tuple[int, int]:
+    """Slice bounds ``[i0, i1)`` of the samples with ``start <= t <= stop``."""
+    start, stop = (float(w) for w in window)
+    if not (math.isfinite(start) and math.isfinite(stop)) or stop <= start:
+        raise LogFormatError(f"window must be (start_s, stop_s) with start < stop, got {window!r}", field="window")
+    t = np.asarray(time_s)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    eps = 1e-6 * dt
+    i0 = int(np.searchsorted(t, start - eps, side="left"))
+    i1 = int(np.searchsorted(t, stop + eps, side="right"))
+    if i0 >= t.size or i1 <= 0:
+        raise LogFormatError(f"window {window!r} lies outside the record [{t[0]:.6g}, {t[-1]:.6g}] s",
+                             field="window")
     return i0, i1

@@ -1,24 +1,19 @@
-"""Track-test log readers and writers (units converted to SI once, on read).
+"""Track-test logs (units converted to SI once, on read).
 
-See :mod:`ttw_core.io.logs` for the formats and the validation rules.
+:mod:`.logs` the log type and its validation; :mod:`.source` the file's bytes and
+column names; :mod:`.csvlog` CSV read/write; :mod:`.matlog` MATLAB ``.mat``;
+:mod:`.formats` which reader a file needs. The hit and the free-decay window
+(signal analysis, with the fit that uses them) are :mod:`ttw_core.fitting.window`,
+re-exported here.
 """
 
-from .logs import (
-    ANGLE_SIGNALS,
-    DEFAULT_MAX_BYTES,
-    MIN_SAMPLES,
-    SIGNALS,
-    TIME_STEP_TOLERANCE,
-    LogFormatError,
-    TrackLog,
-    read_csv,
-    read_log,
-    read_mat,
-    write_csv,
-)
+from .csvlog import read_csv, write_csv
+from .formats import log_format, read_log
+from .logs import ANGLE_SIGNALS, MIN_SAMPLES, SIGNALS, TIME_STEP_TOLERANCE, LogFormatError, TrackLog
+from .matlog import read_mat
+from .source import DEFAULT_MAX_BYTES
 
-# The hit and the free-decay window live with the fit that uses them; ttw_core.fitting imports
-# ttw_core.io.logs directly (never this package), so there is no import cycle.
+# ttw_core.fitting imports ttw_core.io.logs directly (never this package), so there is no import cycle.
 from ..fitting.window import (  # noqa: E402
     DecayWindow,
     ImpulseInfo,
@@ -26,14 +21,15 @@ from ..fitting.window import (  # noqa: E402
     decay_window,
     detect_impulse,
     free_decay_window,
+    window_indices,
     window_rows,
 )
 
 __all__ = [
     "ANGLE_SIGNALS", "DEFAULT_MAX_BYTES", "MIN_SAMPLES", "SIGNALS", "TIME_STEP_TOLERANCE",
     "ImpulseInfo", "DecayWindow", "LogFormatError", "TrackLog", "check_window", "decay_window", "detect_impulse",
-    "free_decay_window", "window_rows",
-    "read_csv", "read_log", "read_mat", "write_csv", "example_log_path",
+    "free_decay_window", "window_indices", "window_rows",
+    "log_format", "read_csv", "read_log", "read_mat", "write_csv", "example_log_path",
 ]
 
 

@@ -18,6 +18,7 @@ from ttw_core.io import (
     detect_impulse,
     example_log_path,
     free_decay_window,
+    log_format,
     read_csv,
     read_log,
     read_mat,
@@ -97,6 +98,27 @@ def test_metadata_from_comments_and_arguments_win():
     log2 = read_csv(text.encode(), speed_kmh=20, castor_trail_mm=15, notes="mine", name="x")
     assert log2.speed_kmh == pytest.approx(20) and log2.castor_trail_mm == pytest.approx(15)
     assert log2.notes == "mine" and log2.name == "x"
+
+
+def test_name_comment_wins_over_the_file_name_and_names_the_upload(tmp_path):
+    """Issue 14: an upload passes its file name as ``filename``; the file's own ``# name:`` line names the
+    log, the file name is the fallback and the label of error messages."""
+    text = csv_text(comments=("# speed_kmh: 65", "# name: hit 7"))
+    assert read_csv(text.encode(), filename="upload.csv").name == "hit 7"
+    path = tmp_path / "run.csv"
+    path.write_text(text)
+    assert read_csv(path).name == "hit 7" and read_log(path).name == "hit 7"
+    assert read_csv(csv_text(comments=("# speed_kmh: 65",)).encode(), filename="upload.csv").name == "upload.csv"
+    assert read_csv(text.encode(), filename="upload.csv", name="mine").name == "mine"
+    with pytest.raises(LogFormatError, match="upload.csv has no header row"):
+        read_csv(b"# speed_kmh: 65\n", filename="upload.csv")
+
+
+def test_log_format_from_suffix_then_content():
+    assert [log_format(f) for f in ("a.MAT", "a.csv", "a.txt", "a.tsv", "a.bin", None)] == \
+        ["mat", "csv", "csv", "csv", None, None]
+    assert log_format("a.bin", b"MATLAB 5.0 MAT-file") == "mat" and log_format(None, b"time_s,x") == "csv"
+    assert log_format("a.csv", b"MATLAB 5.0") == "csv"            # the suffix decides first
 
 
 def test_comment_lines_between_data_rows_are_skipped():

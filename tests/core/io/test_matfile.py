@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.io as sio
 
-from ttw_core.io.logs import LogFormatError, read_csv, read_mat
+from ttw_core.io import LogFormatError, read_csv, read_mat
 from ttw_core.io.matfile import MatFileError, inspect_mat, load_mat_variables
 
 MiB = 2 ** 20
