@@ -1,0 +1,7 @@
+"""``python -m app.cli ...`` (the tests and benchmarks start the server this way)."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,69 @@
+"""Writing results: aligned text tables, CSV, JSON, to stdout or a file (``-o``)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def emit(text: str, output: str | None) -> None:
+    """Write ``text`` to the file ``output`` (saying so on stderr), or to stdout."""
+    if output:
+        Path(output).write_text(text)
+        print(f"wrote {output}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+
+
+def emit_json(obj: Any, output: str | None, indent: int | None = 1) -> None:
+    emit(json.dumps(obj, indent=indent, allow_nan=False, default=_jsonable) + "\n", output)
+
+
+def _jsonable(x: Any) -> Any:
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    raise TypeError(f"cannot write {type(x).__name__} as JSON")
+
+
+def fmt(x: Any, width: int = 10, digits: int = 4) -> str:
+    """A right-aligned cell: numbers with ``digits`` significant digits, '-' for None/NaN.
+
+    >>> fmt(0.123456, 8)
+    '  0.1235'
+    >>> fmt(None, 3)
+    '  -'
+    """
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-".rjust(width)
+    if isinstance(x, str):
+        return x.rjust(width)
+    return f"{x:{width}.{digits}g}"
+
+
+def table(header: list[str], rows: list[list[Any]], *, left: int = 0, digits: int = 4) -> str:
+    """Aligned columns; the first ``left`` columns are text, left-aligned."""
+    cells = [[c if isinstance(c, str) else fmt(c, 0, digits).strip() for c in r] for r in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in cells]) for i, h in enumerate(header)]
+
+    def line(items: list[str]) -> str:
+        return "  ".join(s.ljust(w) if i < left else s.rjust(w) for i, (s, w) in enumerate(zip(items, widths))).rstrip()
+
+    return "\n".join([line(header)] + [line(r) for r in cells]) + "\n"
+
+
+def csv_text(header: list[str], rows: list[list[Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([["" if c is None or (isinstance(c, float) and not math.isfinite(c)) else c for c in r] for r in rows])
+    return buf.getvalue()
+
+
+def complex_text(z: complex, digits: int = 4) -> str:
+    """``-1.234 + 5.678j``"""
+    return f"{z.real:.{digits}g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.{digits}g}j"
