@@ -18,6 +18,19 @@ Fairness: two pools. A job whose estimated run time (``cost_s``, given by the su
 below ``short_s`` goes to the short pool (``TTW_SHORT_JOB_WORKERS`` threads), anything else to
 the long pool (``TTW_JOB_WORKERS``), so a 50 ms sweep never waits behind 20 diagnoses.
 
+Engines (``TTW_JOB_ENGINE``): ``dask`` (the service's default) runs every long job on Dask
+distributed, a ``LocalCluster`` of worker processes started with the service (one per CPU) or the
+cluster whose scheduler ``TTW_DASK_SCHEDULER`` names; ``local`` runs them in this service's own
+worker processes (``TTW_JOB_PROCESSES``) or threads. Short jobs always run locally: they gain
+nothing from a cluster and must never queue behind long work there. The database stays the one
+record of state, progress and results in both: the Dask task is :meth:`JobRunner.run` itself,
+which opens its own connections in the worker (so a remote cluster needs a database it can reach,
+e.g. PostgreSQL). A job whose worker dies is run again by Dask on another worker (the attempt resumes
+the ``running`` row), at most :data:`DASK_ALLOWED_FAILURES` times, then it fails with a message
+saying so. Inside a job, :func:`parallel_map` spreads independent pieces (a diagnosis's candidates,
+a study's grid points or samples, chunks of speeds) over the cluster's workers; outside a Dask
+job it is a plain loop, so the same computation runs unchanged on every engine.
+
 Cancellation is cooperative: a cancelled queued job never starts; a running one stops at its
 next progress report (the computation's ``ctx.progress`` raises :class:`JobCancelled`; the
 report is a conditional UPDATE on ``state = 'running'``, so a cancel made by another process
@@ -34,7 +47,7 @@ import threading
 import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, Callable, Iterable
 
 from sqlalchemy import or_, select, update
 from sqlalchemy.orm import Session
@@ -43,11 +56,15 @@ from ..db.base import utcnow
 from ..db.models import Job
 from ..db.session import Database
 from .errors import Conflict, NotFound, ServiceError
-from .results import ResultStore, Task, TaskContext
+from .results import ResultStore
+from .tasks import Task, TaskContext
 
 log = logging.getLogger(__name__)
 
 UNFINISHED = ("queued", "running")
+#: Worker deaths a job may survive on the service's LocalCluster (Dask reschedules the task on
+#: another worker each time); one more and the job fails saying that its workers died.
+DASK_ALLOWED_FAILURES = 2
 #: Most error items kept in a failed job's error (as in a 422).
 MAX_ERROR_ITEMS = 20
 
@@ -62,7 +79,17 @@ def _error(status_code: int, detail: Any) -> dict[str, Any]:
 
 class JobManager:
     def __init__(self, db: Database, store: ResultStore, *, workers: int = 2, short_workers: int = 1,
-                 short_s: float = 5.0, heartbeat_s: float = 5.0, exclusive: bool = True, processes: bool = False):
+                 short_s: float = 5.0, heartbeat_s: float = 5.0, exclusive: bool = True, processes: bool = False,
+                 engine: str = "local", dask_scheduler: str | None = None, dask_workers: int | None = None):
+        """``workers``: long jobs run at once (threads that run them, or wait on the engine for them);
+        ``engine``: ``"local"`` or ``"dask"`` (see the module docstring); ``dask_scheduler``: the
+        address of an existing scheduler (else a LocalCluster of ``dask_workers`` processes,
+        default one per CPU, is started by :meth:`start`)."""
+        if engine not in ("local", "dask"):
+            raise ValueError(f"engine must be 'local' or 'dask', not {engine!r}")
+        self.engine = engine
+        self.dask: DaskEngine | None = (DaskEngine(db, store, dask_scheduler, dask_workers)
+                                        if engine == "dask" else None)
         self.db = db
         self.store = store
         self.heartbeat_s = float(heartbeat_s)
@@ -85,7 +112,8 @@ class JobManager:
 
             ctx = multiprocessing.get_context("spawn")
             args = (db.engine.url.render_as_string(hide_password=False), store.version, self.owner, os.getpid())
-            self._processes = (
+            self._processes = (   # with Dask, long jobs run on the cluster: no local pool for them
+                None if engine == "dask" else
                 ProcessPoolExecutor(workers, mp_context=ctx, initializer=_child_init, initargs=args),
                 ProcessPoolExecutor(short_workers, mp_context=ctx, initializer=_child_init, initargs=args))
         self._lock = threading.Lock()
@@ -95,6 +123,12 @@ class JobManager:
     # -- lifecycle -------------------------------------------------------------------
     def start(self) -> None:
         self.recover()
+        if self.dask is not None:
+            try:
+                self.dask.start(self.owner)
+            except Exception:
+                self.dask.close()
+                raise
         self._heartbeat = threading.Thread(target=self._beat, name="ttw-job-heartbeat", daemon=True)
         self._heartbeat.start()
 
@@ -105,7 +139,10 @@ class JobManager:
         self._short.shutdown(wait=False, cancel_futures=True)
         if self._processes is not None:
             for pool in self._processes:
-                pool.shutdown(wait=False, cancel_futures=True)
+                if pool is not None:
+                    pool.shutdown(wait=False, cancel_futures=True)
+        if self.dask is not None:
+            self.dask.close()
         with self.db.session() as session:
             session.execute(
                 update(Job).where(Job.owner == self.owner, Job.state.in_(UNFINISHED))
@@ -201,13 +238,21 @@ class JobManager:
         self.runner.finish(job_id, **kw)
 
     def _run(self, job_id: str) -> None:
-        """Thread mode: run here. Process mode: run in a worker process (see :class:`JobRunner`)."""
+        """Thread mode: run here. Process mode: run in a worker process (see :class:`JobRunner`).
+        Dask: long jobs run on the cluster, this thread waits for them."""
+        short = job_id in self._short_ids
         try:
-            if self._processes is None:
+            if self.dask is not None and not short:
+                if job_id not in self._cancelled:
+                    self.dask.run(job_id)
+            elif self._processes is None:
                 self.runner.run(job_id, cancelled=lambda: job_id in self._cancelled)
             else:
-                pool = self._processes[1] if job_id in self._short_ids else self._processes[0]
+                pool = self._processes[1] if short else self._processes[0]
                 pool.submit(_child_run, job_id).result()
+        except WorkersDied as exc:
+            log.error("job %s: %s", job_id, exc)
+            self._finish(job_id, state="failed", error=_error(500, str(exc)))
         except Exception:  # pragma: no cover - a worker process died (OOM killer, SIGKILL)
             log.exception("job %s: worker process failed", job_id)
             self._finish(job_id, state="failed", error=_error(500, "the worker process running this job died"))
@@ -291,12 +336,14 @@ class JobRunner:
                     raise JobCancelled(job_id)  # cancelled (or failed) meanwhile, maybe by another process
         return report
 
-    def run(self, job_id: str, cancelled=lambda: False) -> None:
+    def run(self, job_id: str, cancelled=lambda: False, resume: bool = False) -> None:
+        """Run a queued job (``resume``: also a ``running`` one, whose earlier attempt died with its
+        Dask worker; a cancelled or finished job is never run)."""
         try:
             if cancelled():
                 return
-            if not self.set(job_id, only_if=("queued",), state="running", started_at=utcnow(),
-                            heartbeat_at=utcnow(), progress=0.01):
+            if not self.set(job_id, only_if=("queued", "running") if resume else ("queued",), state="running",
+                            started_at=utcnow(), heartbeat_at=utcnow(), progress=0.01):
                 return
             with self.db.session() as session:
                 record = session.execute(select(Job.request).where(Job.id == job_id)).scalar_one()
@@ -349,3 +396,153 @@ def _exit_with_parent(parent_pid: int, interval_s: float = 1.0) -> None:
 def _child_run(job_id: str) -> None:
     assert _CHILD is not None
     _CHILD.run(job_id)
+
+
+# -- the Dask engine ---------------------------------------------------------------------------
+
+class WorkersDied(RuntimeError):
+    """Every attempt of a job died with its Dask worker (OOM killer, SIGKILL, a crash)."""
+
+
+def default_dask_workers(server_processes: int = 1) -> int:
+    """Worker processes of the service's LocalCluster: the CPUs this process may use, shared by
+    the server's processes (``TTW_WORKERS``), at least one."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cpus = os.cpu_count() or 1
+    return max(1, cpus // max(1, int(server_processes)))
+
+
+class DaskEngine:
+    """Runs jobs on Dask distributed: a LocalCluster of worker processes (one thread each, BLAS
+    limited to one thread) owned by this engine, or an existing cluster at ``scheduler``.
+
+    The task sent for a job is ``_dask_run(job_id, ...)``: the worker builds (once per process) its
+    own :class:`JobRunner` on the same database URL and runs the job there, so state, progress,
+    cancellation and the result go through the database exactly as with the local engine.
+    """
+
+    def __init__(self, db: Database, store: ResultStore, scheduler: str | None = None, workers: int | None = None):
+        self.db, self.store = db, store
+        self.scheduler = scheduler
+        self.workers = workers or default_dask_workers()
+        self.cluster = None
+        self.client = None
+        self._args: tuple = ()
+
+    def start(self, owner: str) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        url = self.db.engine.url.render_as_string(hide_password=False)
+        if self.scheduler:
+            self.client = Client(self.scheduler, timeout="30s", set_as_default=False)
+            parent_pid = None   # an external cluster's workers are not our children
+        else:
+            # Dask's nanny already starts its workers with one BLAS/OpenMP thread (pre-spawn-environ).
+            with dask.config.set({"distributed.scheduler.allowed-failures": DASK_ALLOWED_FAILURES}):
+                self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                            host="127.0.0.1", scheduler_port=0, dashboard_address=None,
+                                            silence_logs=logging.WARNING)
+            self.client = Client(self.cluster, set_as_default=False)
+            parent_pid = os.getpid()   # the LocalCluster's worker processes are children of this one
+        self._args = (url, self.store.version, owner, parent_pid)
+        log.info("jobs run on Dask: %s (%d workers)", self.client.scheduler.address,
+                 len(self.client.scheduler_info(n_workers=-1).get("workers", {})))
+
+    def run(self, job_id: str) -> None:
+        """Run a job on the cluster and wait for it; raise :class:`WorkersDied` when Dask gave up."""
+        from distributed import KilledWorker
+
+        if self.client is None:
+            raise RuntimeError("the Dask engine is not started")
+        future = self.client.submit(_dask_run, job_id, *self._args, key=f"ttw-job-{job_id}", pure=False)
+        try:
+            future.result()
+        except KilledWorker as exc:
+            raise WorkersDied(f"the Dask worker running this job died {DASK_ALLOWED_FAILURES + 1} times "
+                              f"(last on {getattr(exc, 'last_worker', None) or 'a worker'}); the job was not "
+                              "finished. It may need more memory than a worker has; submit it again") from None
+        finally:
+            future.release()
+
+    def close(self) -> None:
+        for thing in (self.client, self.cluster):
+            if thing is not None:
+                try:
+                    thing.close()
+                except Exception:  # pragma: no cover - shutting down anyway
+                    log.exception("closing the Dask engine")
+        self.client = self.cluster = None
+
+
+#: The job runners of this Dask worker process, one per (database URL, version, owner).
+_DASK_RUNNERS: dict[tuple, JobRunner] = {}
+_DASK_LOCK = threading.Lock()
+
+
+def _dask_run(job_id: str, url: str, version: str, owner: str, parent_pid: int | None) -> None:
+    """The Dask task of a job: run it (or resume it after a dead worker) with this process's runner."""
+    key = (url, version, owner)
+    with _DASK_LOCK:
+        runner = _DASK_RUNNERS.get(key)
+        if runner is None:
+            from ..db.session import create_database
+
+            db = create_database(url, pool_size=2)
+            # The service's own LocalCluster: a killed server must not leave computations running.
+            watch = parent_pid if parent_pid is not None and os.getppid() == parent_pid else None
+            runner = _DASK_RUNNERS[key] = JobRunner(db, ResultStore(db, memory_entries=0, version=version),
+                                                    owner, watch)
+    runner.run(job_id, resume=True)
+
+
+def _in_dask_task() -> bool:
+    try:
+        from distributed import get_worker
+    except ImportError:  # pragma: no cover - dask not installed
+        return False
+    try:
+        get_worker()
+    except ValueError:
+        return False
+    return True
+
+
+def parallel_map(fn: Callable[[Any], Any], items: Iterable[Any], *,
+                 progress: Callable[[float], None] | None = None) -> list[Any]:
+    """``[fn(x) for x in items]``, spread over the Dask cluster when called inside a Dask job.
+
+    Use it for independent pieces of one job (the candidates of a diagnosis, the grid points or
+    samples of a study, chunks of speeds). ``fn`` and the items must pickle (a module-level function;
+    bind constants with :func:`functools.partial`). Inside a Dask task the calling task leaves its
+    worker's thread slot while it waits (``worker_client``), so the pieces run on every worker,
+    its own included; anywhere else (local engine, the CLI, a test) it is a plain loop in order.
+
+    ``progress(fraction)`` is called after each piece (in completion order); when it raises (a
+    job's progress callback raises :class:`JobCancelled` once the job is cancelled), the pieces not
+    started are cancelled and the exception propagates. A piece's exception propagates too.
+    Returns the results in the order of ``items``.
+    """
+    items = list(items)
+    n = len(items)
+    if n < 2 or not _in_dask_task():
+        out = []
+        for k, item in enumerate(items):
+            out.append(fn(item))
+            if progress is not None:
+                progress((k + 1) / n)
+        return out
+    from distributed import as_completed, worker_client
+
+    with worker_client() as client:
+        futures = client.map(fn, items, pure=False)
+        try:
+            for k, _ in enumerate(as_completed(futures), start=1):
+                if progress is not None:
+                    progress(k / n)
+            return client.gather(futures)
+        except BaseException:
+            client.cancel(futures)
+            raise
