@@ -1,7 +1,8 @@
 """Diagnose what a model is missing (issue: the validation loop, step 3).
 
 Every candidate - each applicable physical effect from the effects registry,
-and a recalibration of each named existing parameter - is fitted together with
+a recalibration of each named existing parameter, and, when asked for, a move
+to a richer model (:mod:`.model_moves`) - is fitted together with
 the torque pulses of all logs (:func:`~.jointfit.fit_logs`), and the candidates
 are ranked by evidence.
 
@@ -52,6 +53,9 @@ Verdict
   explanation);
 * ``add_effect``: the best candidate is an effect and it beats the best
   recalibration by the threshold;
+* ``change_model``: the best candidate is a model move (:mod:`.model_moves`, e.g.
+  the equivalent model to the 16-DOF multibody model) and it beats the best
+  recalibration by the threshold;
 * ``unexplained``: no candidate is evidence but the error stays well above the
   noise floor, or the best candidate leaves the residual far from the noise
   floor and not white; the explanation says what is left (dominant residual
@@ -79,7 +83,7 @@ from ..io.logs import TrackLog
 from ..models.base import Model
 from .compare import Comparison, comparison_from_fit
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, fit_logs
-from .parameters import FreeParameter, declared_uncertainty, resolve
+from .parameters import FreeParameter, apply_values, declared_uncertainty, resolve
 from .residuals import effective_samples
 
 EVIDENCE_THRESHOLD = 10.0
@@ -110,7 +114,7 @@ FIT_PARAMETERS: dict[str, tuple[str, ...]] = {
 class Candidate:
     """One explanation tried by :func:`diagnose`."""
 
-    kind: str                                   # 'effect' or 'parameter'
+    kind: str                                   # 'effect', 'parameter' or 'model'
     name: str
     values: dict[str, float]
     standard_errors: dict[str, float]
@@ -126,6 +130,10 @@ class Candidate:
     comparison: Comparison = field(repr=False, compare=False)
     #: name -> (prior mean, prior sd) of each fitted parameter with a declared prior (SI)
     priors: dict[str, tuple[float, float]] = field(default_factory=dict, repr=False, compare=False)
+    #: a model move: the registry name of the new model and its full parameter set (JSON, the
+    #: fitted values applied), which accepting the candidate makes the vehicle's
+    model: str | None = None
+    parameters: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         def f(x):
@@ -139,7 +147,7 @@ class Candidate:
             "identifiability": {"max_abs_correlation": f(self.max_abs_correlation),
                                 "fisher_condition": f(self.fisher_condition), "identifiable": self.identifiable},
             "screen_score": f(self.screen_score), "fit_seconds": f(self.fit_seconds),
-        }
+        } | ({"model": self.model, "parameters": self.parameters} if self.kind == "model" else {})
 
 
 @dataclass(frozen=True)
@@ -186,8 +194,9 @@ class _Spec:
 
 
 def candidate_specs(model: Model, *, effects: Sequence[str] | None = None,
-                    recalibrate: Sequence[str] | None = None) -> list[_Spec]:
-    """The candidates for ``model``: applicable effects not yet enabled, and recalibrations."""
+                    recalibrate: Sequence[str] | None = None, models: Sequence[str] | None = ()) -> list[_Spec]:
+    """The candidates for ``model``: applicable effects not yet enabled, recalibrations, and the
+    model moves named in ``models`` (None: every move of :mod:`.model_moves` that applies)."""
     specs: list[_Spec] = []
     enabled = {e.name for e in model.effects}
     names = list(effects) if effects is not None else None
@@ -213,6 +222,11 @@ def candidate_specs(model: Model, *, effects: Sequence[str] | None = None,
         except KeyError:
             continue
         specs.append(_Spec("parameter", pname, model, free, "linear"))
+    if models is None or models:
+        from .model_moves import applicable_moves
+        for move in applicable_moves(model, models):
+            m = move.build(model)
+            specs.append(_Spec("model", move.name, m, tuple(resolve(m, p) for p in move.fit_parameters), "linear"))
     return specs
 
 
@@ -226,8 +240,8 @@ def recalibration_names(model: Model) -> tuple[str, ...]:
 
 
 def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] | None = None,
-             recalibrate: Sequence[str] | None = None, channels: Sequence[str] = DEFAULT_CHANNELS,
-             progress: Callable[[float, str], None] | None = None, max_nfev: int = 40) -> Diagnosis:
+             recalibrate: Sequence[str] | None = None, models: Sequence[str] | None = (),
+             channels: Sequence[str] = DEFAULT_CHANNELS, progress: Callable[[float, str], None] | None = None, max_nfev: int = 40) -> Diagnosis:
     """Try every candidate explanation and rank them; see the module docstring.
 
     Parameters
@@ -238,6 +252,9 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     recalibrate : existing parameters to try refitting, one candidate each
         (default: the parameters the vehicle declares uncertain, else steering
         damping, relaxation length, castor trail). Declared ones keep their prior.
+    models : model moves to try (:mod:`.model_moves`, e.g. ``["ttw_multibody"]``; None: every
+        move that applies to ``model``; default none: a move replaces the whole model and is
+        tried when asked for). A move fits its ``fit_parameters`` (the steering damping).
     channels : channels compared.
     progress : called with (fraction done, message).
     max_nfev : residual-evaluation budget per candidate fit.
@@ -247,7 +264,7 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     report(0.0, "baseline")
     base_fit = fit_logs(model, logs, channels=channels, max_nfev=max_nfev)
     baseline = comparison_from_fit(base_fit, logs, channels, fit_modes=True)
-    specs = candidate_specs(model, effects=effects, recalibrate=recalibrate)
+    specs = candidate_specs(model, effects=effects, recalibrate=recalibrate, models=models)
     screen = _screen(model, baseline, specs)
     order = sorted(range(len(specs)), key=lambda i: -(screen[i] if screen[i] is not None else -2))
     fits: list[tuple[_Spec, JointFitResult, float, float | None]] = []
@@ -281,10 +298,14 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
         max_corr = float(np.max(np.abs(corr - np.eye(k)))) if k > 1 else 0.0
         rel_se = [fit.se[p] / abs(fit.values[p]) if fit.values[p] else math.inf for p in fit.names]
         identifiable = bool(max_corr < 0.95 and all(r < 0.5 for r in rel_se) and fit.fisher_condition < 1e10)
+        moved = {}
+        if spec.kind == "model":
+            moved = {"model": spec.model.name,
+                     "parameters": apply_values(spec.model, fit.values).params.model_dump(mode="json")}
         cands.append(Candidate(spec.kind, spec.name, dict(fit.values), dict(fit.se), cmp_.total_error,
                                1.0 - cmp_.total_error / baseline.total_error, b, b - bic0, max_corr,
                                fit.fisher_condition, identifiable, score, secs, cmp_,
-                               {p.name: (p.prior_mean, p.prior_sd) for p in spec.free if p.has_prior}))
+                               {p.name: (p.prior_mean, p.prior_sd) for p in spec.free if p.has_prior}, **moved))
     cands.sort(key=lambda c: c.delta_bic)
     verdict, explanation = _verdict(baseline, cands)
     report(1.0, "done")
@@ -369,7 +390,15 @@ def _verdict(baseline: Comparison, cands: Sequence[Candidate]) -> tuple[str, str
     best_param = next((c for c in evid if c.kind == "parameter"), None)
     best_effect = next((c for c in evid if c.kind == "effect"), None)
     after_excess = best.error_after / max(baseline.noise_floor, 1e-12)
-    if best.kind == "effect" and (best_param is None or best.delta_bic < best_param.delta_bic - EVIDENCE_THRESHOLD):
+    if best.kind == "model" and (best_param is None or best.delta_bic < best_param.delta_bic - EVIDENCE_THRESHOLD):
+        verdict = "change_model"
+        text = (f"Move to the model {best.name} ({_fmt_values(best)}): error {baseline.total_error:.3f} -> "
+                f"{best.error_after:.3f} (noise floor {baseline.noise_floor:.3f}), criterion {best.delta_bic:+.1f}.")
+        if best_effect is not None:
+            text += f" The best effect of the present model ({best_effect.name}) reaches {best_effect.delta_bic:+.1f}."
+        if best_param is not None:
+            text += f" The best recalibration ({best_param.name}) reaches only {best_param.delta_bic:+.1f}."
+    elif best.kind == "effect" and (best_param is None or best.delta_bic < best_param.delta_bic - EVIDENCE_THRESHOLD):
         verdict = "add_effect"
         text = (f"Add the effect {best.name} ({_fmt_values(best)}): error {baseline.total_error:.3f} -> "
                 f"{best.error_after:.3f} (noise floor {baseline.noise_floor:.3f}), criterion {best.delta_bic:+.1f}.")

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 from ..models.base import Model
 
@@ -197,13 +197,3 @@ def apply_values(model: Model, values: Mapping[str, float]) -> Model:
                     for e in model.effects)
     return type(model)(params, effects)
 
-
-def current_values(model: Model, names: Sequence[str]) -> dict[str, float]:
-    out = {}
-    for n in names:
-        if "." in n:
-            e, p = n.split(".", 1)
-            out[n] = float(next(x for x in model.effects if x.name == e).resolved(model.params).values[p])
-        else:
-            out[n] = float(getattr(model.params, ALIASES.get(n, (n,))[0]))
-    return out

@@ -43,7 +43,7 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.integrate
 
-from ..io.logs import TrackLog, read_csv, write_csv
+from ..io import TrackLog, read_csv, write_csv
 from ..models import build_model
 from ..models.base import Model
 from ..params.presets import get_preset
@@ -74,6 +74,11 @@ class StudySpec:
     seed: int = 0
     #: a truth mechanism written apart from the effects registry (:mod:`.truths`)
     truth_mechanism: AlgebraicSteerFriction | KarnoppSteerFriction | None = None
+    #: the truth is another model: its preset (default: the vehicle's own ``preset``)
+    truth_preset: str | None = None
+    #: integrate the truth's nonlinear equations (full kinematics, saturating tyres) with an
+    #: implicit Runge-Kutta method (Radau, for the stiff multibody model) instead of its linear ones
+    truth_nonlinear: bool = False
 
 
 #: Twist-axis height of the torsional-compliance truth [m] (the candidate's default is 0.25 m).
@@ -126,16 +131,17 @@ STUDIES: dict[str, StudySpec] = {s.name: s for s in (
               "The truth's front cornering stiffness per load is 5.5 1/rad, not 7.579 (-27 %, 2.1 sd).",
               "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0), truth_parameters={"C1alpha_per_load": 5.5},
               expected_verdict="recalibrate", expected_candidate="C1alpha_per_load", seed=19),
+    StudySpec("multibody_truth",
+              "The truth is the 16-DOF multibody model (ttw16_ct29: frame compliance, suspension, tilting lever, "
+              "steering linkage, three tyres; nonlinear, integrated by Radau); the vehicle under test is the "
+              "equivalent motorcycle of the same vehicle (ttw_ct29).",
+              "ttw_ct29", (30.0, 45.0, 60.0, 75.0, 90.0), truth_preset="ttw16_ct29", truth_nonlinear=True,
+              expected_verdict="change_model", expected_candidate="ttw_multibody", seed=20),
 )}
 
 
-def register_study(spec: StudySpec) -> StudySpec:
-    STUDIES[spec.name] = spec
-    return spec
-
-
 def truth_model(spec: StudySpec) -> Model:
-    preset = get_preset(spec.preset)
+    preset = get_preset(spec.truth_preset or spec.preset)
     params = preset.params.with_overrides(spec.truth_parameters) if spec.truth_parameters else preset.params
     effects = []
     if spec.truth_effects:
@@ -159,10 +165,17 @@ def _half_sine(peak: float, start: float, dur: float):
 
 def _truth_response(model: Model, speed_mps: float, peak: float, start: float, dur: float,
                     t_fine: np.ndarray,
-                    mechanism: AlgebraicSteerFriction | KarnoppSteerFriction | None = None) -> dict[str, np.ndarray]:
-    """Integrate the truth on a fine grid; outputs steer_angle, tilt_lever_angle (rad)."""
+                    mechanism: AlgebraicSteerFriction | KarnoppSteerFriction | None = None,
+                    nonlinear: bool = False) -> dict[str, np.ndarray]:
+    """Integrate the truth on a fine grid; outputs steer_angle, tilt_lever_angle (rad).
+
+    DOP853 at rtol 1e-10 on the linear equations (or the nonlinear ones of a nonlinear effect);
+    with ``nonlinear`` the model's nonlinear equations by Radau at rtol 1e-9 (the multibody
+    model's tyre, suspension and lever roots reach -1e5 1/s, too stiff for an explicit method).
+    """
     u = _half_sine(peak, start, dur)
-    linear = all(getattr(e, "linear", True) for e in model.effects) and mechanism is None
+    linear = all(getattr(e, "linear", True) for e in model.effects) and mechanism is None and not nonlinear
+    jac = None
     if mechanism is not None:
         sysn = model.nonlinear_system(speed_mps)
         rhs = mechanism.wrap(sysn, u)
@@ -178,8 +191,14 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
         sysn = model.nonlinear_system(speed_mps)
         rhs = lambda t, x: sysn.rhs(t, x, np.array([u(t)]))  # noqa: E731
         n = len(sysn.state_names)
+        if nonlinear and sysn.jacobian is not None:
+            jac = lambda t, x: sysn.jacobian(t, x, None)  # noqa: E731
     # a friction law switches (nearly) discontinuously: a tight rtol would only make the steps tiny there
     rtol, atol = (1e-10, 1e-13) if mechanism is None else (1e-8, 1e-11)
+    method, options = "DOP853", {}
+    if nonlinear:
+        method, rtol, atol = "Radau", 1e-9, 1e-12
+        options = {"jac": jac} if jac is not None else {}
     segs = [(t_fine[0], start), (start, start + dur), (start + dur, t_fine[-1])]
     x = np.zeros(n)
     pieces = []
@@ -188,8 +207,9 @@ def _truth_response(model: Model, speed_mps: float, peak: float, start: float, d
         # t_eval does not change the steps taken; b is appended to carry the state to the next segment
         t_seg = t_fine[sel]
         extra = not (t_seg.size and t_seg[-1] == b)
-        sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method="DOP853",
-                                        t_eval=np.append(t_seg, b) if extra else t_seg, rtol=rtol, atol=atol)
+        sol = scipy.integrate.solve_ivp(rhs, (a, b), x, method=method,
+                                        t_eval=np.append(t_seg, b) if extra else t_seg, rtol=rtol, atol=atol,
+                                        **options)
         if not sol.success:
             raise RuntimeError(f"truth integration failed: {sol.message}")
         pieces.append(sol.y[:, :-1] if extra else sol.y)
@@ -219,7 +239,8 @@ def generate(spec: StudySpec) -> list[TrackLog]:
         peak = float(rng.uniform(15.0, 30.0) * rng.choice([-1.0, 1.0]))
         start = float(rng.uniform(0.0, 0.1))
         dur = float(rng.uniform(0.03, 0.08))
-        resp = _truth_response(model, v_kmh / 3.6, peak, start, dur, t_fine, spec.truth_mechanism)
+        resp = _truth_response(model, v_kmh / 3.6, peak, start, dur, t_fine, spec.truth_mechanism,
+                               spec.truth_nonlinear)
         channels = {}
         for name, y in resp.items():
             y = y[::FINE_FACTOR]
@@ -250,6 +271,7 @@ def write_study(spec: StudySpec, directory: Path | None = None) -> Path:
             "expected_verdict": spec.expected_verdict, "expected_candidate": spec.expected_candidate,
             "truth_effects": [{"name": n, "parameters": v} for n, v in spec.truth_effects],
             "truth_parameters": spec.truth_parameters, "noise_fraction": spec.noise_fraction,
+            "truth_preset": spec.truth_preset or spec.preset, "truth_nonlinear": spec.truth_nonlinear,
             "truth_mechanism": None if spec.truth_mechanism is None else spec.truth_mechanism.to_dict(),
             "seed": spec.seed, "logs": files,
             "generator": "ttw_core.validation.studies (solve_ivp DOP853 at 10 kHz, continuous pulse, decimated)"}

@@ -1,5 +1,6 @@
 """The shipped studies are what their generator makes (deterministic seeds)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,10 +9,27 @@ import pytest
 from ttw_core.validation import studies as S
 
 
-@pytest.mark.parametrize("name", sorted(S.STUDIES))
+#: Studies whose truth is integrated by Radau on the nonlinear multibody model (about 20 s a log):
+#: the default run regenerates their first log only, the slow set all of them.
+SLOW_TRUTHS = {"multibody_truth"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TRUTHS else n
+                                  for n in sorted(S.STUDIES)])
 def test_generator_reproduces_the_shipped_logs(name):
+    _check_generated(name, S.STUDIES[name])
+
+
+@pytest.mark.parametrize("name", sorted(SLOW_TRUTHS))
+def test_generator_reproduces_the_first_log_of_a_slow_truth(name):
+    spec = S.STUDIES[name]
+    _check_generated(name, dataclasses.replace(spec, speeds_kmh=spec.speeds_kmh[:1]))
+
+
+def _check_generated(name, spec):
     meta, shipped = S.load_study(name)
-    made = S.generate(S.STUDIES[name])
+    made = S.generate(spec)
+    shipped = shipped[:len(made)]
     assert [lg.name for lg in made] == [lg.name for lg in shipped]
     for a, b in zip(shipped, made):
         for ch in a.channels:

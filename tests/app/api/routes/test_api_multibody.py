@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import API, wait_for_job
+from helpers import API, wait_for_job
 
 RL = f"{API}/analyses/root-locus"
 DR = f"{API}/analyses/decay-rate"
@@ -164,3 +164,56 @@ def test_comparison_and_diagnosis_of_a_multibody_vehicle(client):
     assert diag["verdict"] == "adequate", diag["explanation"]
     fit = diag["candidates"][0]
     assert fit["values"]["steer_damping_Nms_per_rad"] == pytest.approx(17.0, rel=0.1)
+
+
+def _service_tries_model_moves() -> bool:
+    from app.schemas.validation import DiagnosisRequest
+
+    return "models" in DiagnosisRequest.model_fields
+
+
+@pytest.mark.skipif(not _service_tries_model_moves(),
+                    reason="the service does not pass model moves to the diagnosis yet (DiagnosisRequest.models)")
+def test_move_to_the_multibody_model_end_to_end(client):
+    """The shipped study ``multibody_truth``: logs of the 16-DOF model (nonlinear, Radau), the vehicle
+    under test the equivalent model. Load -> compare -> diagnose -> the move to ttw_multibody ranks
+    first -> accept -> the vehicle is a multibody vehicle and the error in the history falls.
+
+    Reduced diagnosis: the move (and its rigid-frame variant) against the strongest rivals of the
+    full diagnosis (README: rider_arms, C1alpha_per_load)."""
+    from ttw_core.validation.studies import load_study_meta
+
+    meta = load_study_meta("multibody_truth")
+    assert meta["preset"] == "ttw_ct29" and meta["truth_preset"] == "ttw16_ct29"
+    r = client.post(f"{API}/studies/multibody_truth/load", json={})
+    assert r.status_code == 201, r.text
+    vid = r.json()["vehicle_id"]
+    assert client.get(f"{API}/vehicles/{vid}").json()["model"] == "sharp71_equivalent"
+    r = client.post(f"{API}/comparisons", json={"vehicle_id": vid})
+    assert r.status_code == 201, r.text
+    before, floor = r.json()["total_error"], r.json()["result"]["noise_floor"]
+    assert before > 2.0 * floor, (before, floor)     # the equivalent model fails visibly
+    r = client.post(f"{API}/diagnoses", json={"vehicle_id": vid, "effects": ["rider_arms"],
+                                               "recalibrate": ["C1alpha_per_load"],
+                                               "models": ["ttw_multibody", "ttw_multibody.rigid_frame"]})
+    assert r.status_code == 202, r.text
+    job = wait_for_job(client, r.json()["status_url"], timeout_s=300)
+    assert job["state"] == "succeeded", job
+    diag = job["result"]
+    ranking = [(c["name"], round(c["criterion_difference"], 1), round(c["error_after"], 4)) for c in diag["candidates"]]
+    assert diag["verdict"] == "change_model", (diag["explanation"], ranking)
+    best = diag["candidates"][0]
+    assert best["kind"] == "model" and best["name"].startswith("ttw_multibody"), ranking
+    # the steering damping refitted with the move is the truth's (17 N m s/rad, Sect. 4)
+    assert best["values"]["steer_damping_Nms_per_rad"] == pytest.approx(17.0, rel=0.05)
+    acc = client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": "ttw_multibody"})
+    assert acc.status_code == 201, acc.text
+    assert acc.json()["version"]["model"] == "ttw_multibody"
+    assert client.get(f"{API}/vehicles/{vid}").json()["model"] == "ttw_multibody"
+    hist = client.get(f"{API}/vehicles/{vid}/history").json()
+    assert [h["model"] for h in hist["versions"]] == ["sharp71_equivalent", "ttw_multibody"]
+    errors = [h["total_error"] for h in hist["versions"]]
+    assert errors[1] < 0.5 * errors[0], errors
+    # the analyses of the accepted version are the multibody model's
+    shapes = client.post(MS, json={"vehicle_id": vid, "speed_kmh": 65}).json()
+    assert "tilt_lever" in shapes["state_names"]
