@@ -115,7 +115,9 @@ def _free_port() -> int:
 @pytest.mark.parametrize("command", SERVE_COMMANDS)
 def test_readme_serve_command_starts(command, tmp_path):
     port = _free_port()
-    env = {**os.environ, "TTW_DATA_DIR": str(tmp_path / "data"), "TTW_JOB_PROCESSES": "false"}
+    root = str(README.parent)
+    env = {**os.environ, "TTW_DATA_DIR": str(tmp_path / "data"), "TTW_JOB_PROCESSES": "false",
+           "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
     argv = [sys.executable, "-m", "app.cli", *shlex.split(command)[1:], "--host", "127.0.0.1", "--port", str(port)]
     proc = subprocess.Popen(argv, env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
