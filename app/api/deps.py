@@ -1,16 +1,18 @@
-"""Dependencies: settings, database session, services, write access."""
+"""Dependencies: settings, database session, services, write access, paging."""
 
 from __future__ import annotations
 
 import secrets
 from collections.abc import AsyncIterator
+from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, HTTPException, Query, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from ..core.config import Settings
+from ..schemas.common import LIMIT_DOC, OFFSET_DOC
 from ..services.container import Services
 
 
@@ -64,3 +66,23 @@ async def require_write_access(request: Request, settings: SettingsDep,
 
 
 WriteAccess = Depends(require_write_access)
+
+
+@dataclass(frozen=True)
+class PageQuery:
+    """``limit`` and ``offset`` of a collection request (the same on every collection)."""
+
+    limit: int
+    offset: int
+
+    def slice(self, items: list) -> list:
+        """This page of an in-memory list (the catalogues)."""
+        return items[self.offset:self.offset + self.limit]
+
+
+async def page_query(limit: Annotated[int, Query(ge=1, le=1000, description=LIMIT_DOC)] = 100,
+                     offset: Annotated[int, Query(ge=0, le=10**12, description=OFFSET_DOC)] = 0) -> PageQuery:
+    return PageQuery(limit, offset)
+
+
+PageDep = Annotated[PageQuery, Depends(page_query)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -21,8 +22,36 @@ from ..services.errors import InvalidRequest, ServiceError, pydantic_errors
 log = logging.getLogger("app.errors")
 
 
+#: A segment pydantic adds to a location for the member of a union it tried (``list[constrained-float]``,
+#: ``function-after[_ordered(), SpeedRange]``, ``constrained-float``): not a name the client sent.
+_UNION_TAG = re.compile(r"^(?:[a-z][a-z0-9_-]*\[.*\]|constrained-[a-z]+|[A-Z][A-Za-z0-9]*(?:In|Range|Request|Ref)|"
+                        r"str|int|float|bool|dict|list|none)$")
+#: Error types that only say "the input is not of this union member's type".
+_WRONG_MEMBER = {"model_type", "list_type", "dict_type", "float_type", "int_type", "string_type", "bool_type",
+                 "model_attributes_type"}
+
+
 def _clean_loc(loc: Any) -> list[str | int]:
     return [p if isinstance(p, (str, int)) else str(p) for p in (loc or ())]
+
+
+def client_errors(errors: Any) -> list[dict[str, Any]]:
+    """Request-validation errors in the client's terms: union-member tags left out of ``loc``, and
+    of a union the errors of the members whose type the input does not have are dropped when
+    another member has a more telling error at the same place."""
+    items = []
+    for err in errors:
+        raw = _clean_loc(err.get("loc"))
+        loc = [p for p in raw if not (isinstance(p, str) and _UNION_TAG.match(p))]
+        items.append((len(loc) != len(raw), loc, err))
+    out = []
+    for tagged, loc, err in items:
+        if tagged and err.get("type") in _WRONG_MEMBER and any(
+                other is not err and o_loc[:len(loc)] == loc and other.get("type") not in _WRONG_MEMBER
+                for _, o_loc, other in items):
+            continue
+        out.append({**err, "loc": loc})
+    return out
 
 
 #: Most error items listed in a 422 (the rest are counted in a last item); the settings override it.
@@ -53,7 +82,7 @@ def _limit(request: Request) -> int:
 def register_exception_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _request_validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-        return JSONResponse({"detail": _items(exc.errors(), _limit(request))}, status_code=422)
+        return JSONResponse({"detail": _items(client_errors(exc.errors()), _limit(request))}, status_code=422)
 
     @app.exception_handler(InvalidRequest)
     async def _invalid(request: Request, exc: InvalidRequest) -> JSONResponse:
@@ -66,7 +95,9 @@ def register_exception_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ServiceError)
     async def _service(request: Request, exc: ServiceError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc.detail)}, status_code=exc.status_code)
+        location = getattr(exc, "location", None)
+        return JSONResponse({"detail": str(exc.detail)}, status_code=exc.status_code,
+                            headers={"Location": location} if location else None)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

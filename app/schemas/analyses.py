@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .common import MAX_PARAMETER_KEYS, Complex, RequestModel
-from .effects import EffectIn
+from .effects import EffectRef
 
 #: A speed at the HTTP edge [km/h].
 SpeedKmh = Annotated[float, Field(gt=0, le=1000, description="Forward speed [km/h]")]
@@ -40,7 +40,8 @@ class VehicleSpec(RequestModel):
     preset: str | None = Field(None, max_length=64, description="Preset name")
     parameters: dict[str, Any] | None = Field(None, max_length=MAX_PARAMETER_KEYS,
                                                description="Overrides on top of the preset or the model defaults")
-    effects: list[EffectIn] | None = Field(None, max_length=20, description="Physical effects to enable (GET /api/v1/effects)")
+    effects: list[EffectRef] | None = Field(None, max_length=20, description=(
+        "Physical effects to enable (GET /api/v1/effects): names, or {name, parameters}"))
 
     @model_validator(mode="after")
     def _one_source(self):

@@ -6,6 +6,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from .common import Page
+
 
 class NamedUnit(BaseModel):
     name: str
@@ -53,3 +55,11 @@ class PresetDetail(PresetSummary):
         "description": "TTW tilting tricycle, equivalent motorcycle, castor trail 29 mm",
         "source": "Amati et al. 2011, VSD 49(6), Tables 1, 3, 4",
         "parameters": {"total_mass_kg": 301.0, "castor_trail_m": 0.029}}]})
+
+
+class ModelPage(Page[ModelInfo]):
+    """The models, by name."""
+
+
+class PresetPage(Page[PresetSummary]):
+    """The presets, by name."""

@@ -1,4 +1,4 @@
-"""Shared schema pieces: strict request base, complex numbers, error bodies, pages."""
+"""Shared schema pieces: strict request base, complex numbers, error bodies, the list envelope."""
 
 from __future__ import annotations
 
@@ -72,8 +72,20 @@ T = TypeVar("T")
 
 
 class Page(BaseModel, Generic[T]):
+    """The envelope of every collection: one page of ``items`` (oldest first unless the route says
+    otherwise), the number of records on all pages, and the page asked for."""
+
     items: list[T]
     total: int = Field(ge=0, description="Number of records (all pages)")
+    limit: int = Field(ge=1, description="Most items per page (the `limit` query parameter)")
+    offset: int = Field(ge=0, description="Items skipped (the `offset` query parameter)")
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0, "limit": 100, "offset": 0}]})
+
+
+#: The paging query parameters of every collection route.
+LIMIT_DOC = "Most items per page"
+OFFSET_DOC = "Items to skip"
 
 
 def responses(*codes: int, extra: dict[int, dict[str, Any]] | None = None) -> dict[int | str, dict[str, Any]]:
@@ -84,7 +96,6 @@ def responses(*codes: int, extra: dict[int, dict[str, Any]] | None = None) -> di
         404: "Unknown id or name",
         409: "Conflict (duplicate name, or the delete would orphan data)",
         413: "Request body or upload above the limit",
-        501: "Feature not available in this build of the core",
     }
     out: dict[int | str, dict[str, Any]] = {}
     for code in sorted({400, *codes}):

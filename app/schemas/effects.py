@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-from .common import RequestModel
+from .common import Page, RequestModel
 
 
 class EffectIn(RequestModel):
@@ -18,6 +18,17 @@ class EffectIn(RequestModel):
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, json_schema_extra={"examples": [
         {"name": "frame_torsional_compliance", "parameters": {"stiffness_Nm_per_rad": 150000.0}}]})
+
+
+EffectName = Annotated[str, Field(min_length=1, max_length=64, description="Effect identifier, its defaults")]
+
+
+def _from_name(value: Any) -> Any:
+    return {"name": value} if isinstance(value, str) else value
+
+
+#: An effect in a request: its name alone (``"rider_lean"``: the defaults) or ``{name, parameters}``.
+EffectRef = Annotated[EffectIn, BeforeValidator(_from_name, json_schema_input_type=Union[EffectName, EffectIn])]
 
 
 class EffectParameterInfo(BaseModel):
@@ -58,3 +69,7 @@ def effect_catalogue() -> list[EffectInfo]:
                               for p in item["parameters"]]
         out.append(EffectInfo.model_validate(data))
     return out
+
+
+class EffectPage(Page[EffectInfo]):
+    """The effects catalogue, by name."""

@@ -10,8 +10,6 @@ class Health(BaseModel):
     version: str = Field(description="Version of the ttw package (part of every cache key)")
     api_version: str = "v1"
     database: Literal["ok", "unavailable"]
-    features: dict[str, bool] = Field(description="Which core pieces this build has (stability, simulation, logs, fitting)")
 
     model_config = ConfigDict(json_schema_extra={"examples": [{
-        "status": "ok", "version": "0.1.0", "api_version": "v1", "database": "ok",
-        "features": {"stability": True, "simulation": True, "logs": True, "fitting": True}}]})
+        "status": "ok", "version": "0.1.0", "api_version": "v1", "database": "ok"}]})

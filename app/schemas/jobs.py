@@ -7,6 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from .common import Page
+
 JobState = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
@@ -37,7 +39,9 @@ class JobOut(BaseModel):
     started_at: dt.datetime | None
     finished_at: dt.datetime | None
     error: JobError | None = None
-    result: dict[str, Any] | None = Field(None, description="When succeeded: the response the synchronous endpoint gives")
+    result: dict[str, Any] | None = Field(None, description=(
+        "When succeeded: the stored answer, with the schema of the synchronous 200 answer, as a repeated "
+        "request gives it (`cached: true`)"))
 
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "id": "4f0c2a8e9b3d4c1fa2e6b7c8d9e0f1a2", "kind": "root-locus", "state": "succeeded", "progress": 1.0,
@@ -46,8 +50,7 @@ class JobOut(BaseModel):
         "result": {"model": "sharp71_equivalent", "speeds_kmh": [10.0], "cached": False}}]})
 
 
-class JobPage(BaseModel):
-    items: list[JobOut] = Field(description="Jobs without their results (GET the job for it)")
-    total: int = Field(ge=0)
+class JobPage(Page[JobOut]):
+    """Jobs, newest first, without their results (GET the job for it)."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0}]})
+    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0, "limit": 50, "offset": 0}]})

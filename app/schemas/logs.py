@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .common import RequestModel
+from .common import Page, RequestModel
 
 
 class ChannelInfo(BaseModel):
@@ -63,11 +63,8 @@ class LogOut(BaseModel):
         "data": None}]})
 
 
-class LogPage(BaseModel):
-    items: list[LogOut]
-    total: int = Field(ge=0)
-
-    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0}]})
+class LogPage(Page[LogOut]):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0, "limit": 100, "offset": 0}]})
 
 
 class FitWindow(RequestModel):
@@ -109,6 +106,8 @@ class FitOut(BaseModel):
     r_squared: float | None
     converged: bool
     notes: list[str]
+    speed_kmh: float | None = Field(None, description="Speed of the log [km/h]")
+    castor_trail_mm: float | None = Field(None, description="Castor trail of the log [mm]")
     cached: bool
 
     model_config = ConfigDict(extra="allow", json_schema_extra={"examples": [{

@@ -7,8 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from .common import MAX_PARAMETER_KEYS, PlausibilityWarningOut, DbId, RequestModel, ResponseModel
-from .effects import EffectIn
+from .common import MAX_PARAMETER_KEYS, DbId, Page, PlausibilityWarningOut, RequestModel, ResponseModel
+from .effects import EffectRef
 
 ParameterName = str
 CHANNELS = ("steer_angle", "tilt_lever_angle", "roll_angle")
@@ -45,6 +45,7 @@ class DiagnosisRequest(LogSelection):
 class AcceptRequest(RequestModel):
     candidate: str = Field(min_length=1, max_length=200, description="Candidate name from the diagnosis")
     note: str = Field("", max_length=2000)
+    confirm: bool = Field(False, description="Required (true) to accept a rejected candidate")
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"candidate": "rider_lean"}]})
 
@@ -52,7 +53,7 @@ class AcceptRequest(RequestModel):
 class VersionIn(RequestModel):
     """A new version of a vehicle: effects replace the current list; parameters override the current set."""
 
-    effects: list[EffectIn] | None = Field(None, max_length=20)
+    effects: list[EffectRef] | None = Field(None, max_length=20)
     parameters: dict[str, Any] = Field(default_factory=dict, max_length=MAX_PARAMETER_KEYS)
     note: str = Field("", max_length=2000)
 
@@ -83,6 +84,9 @@ class CandidateOut(BaseModel):
     identifiability: dict[str, Any]
     screen_score: float | None = None
     fit_seconds: float | None = None
+    rejected: bool = Field(False, description="True when the candidate makes the criterion worse (or was not "
+                                              "fitted): accepting it needs `confirm: true`")
+    rejection_reason: str | None = Field(None, description="Why it is rejected")
 
 
 class DiagnosisOut(BaseModel):
@@ -112,7 +116,7 @@ class DiagnosisOut(BaseModel):
 
 class VersionOut(ResponseModel):
     vehicle_id: int
-    number: int
+    version: int = Field(ge=1, description="The version number (1 at creation)")
     model: str
     parameters: dict[str, Any]
     effects: list[dict[str, Any]]
@@ -161,10 +165,24 @@ class StudyInfo(BaseModel):
 
 class StudyLoadRequest(RequestModel):
     vehicle_name: str | None = Field(None, min_length=1, max_length=200,
-                                     description="Name of the vehicle to create (default: 'study <name>')")
+                                     description="Name of the new vehicle (default: 'study <name>', or the first "
+                                                 "free 'study <name> (k)')")
 
 
 class StudyLoadOut(BaseModel):
     study: str
     vehicle_id: int
+    vehicle_name: str = Field(description="The new vehicle's name")
     log_ids: list[int]
+
+
+class ComparisonPage(Page[ComparisonOut]):
+    """Comparisons of a vehicle, oldest first."""
+
+
+class VersionPage(Page[VersionOut]):
+    """Versions of a vehicle, in order."""
+
+
+class StudyPage(Page[StudyInfo]):
+    """The shipped studies, by name."""

@@ -7,8 +7,8 @@ from typing import Any
 
 from pydantic import ConfigDict, Field, field_validator
 
-from .common import MAX_PARAMETER_KEYS, PlausibilityWarningOut, RequestModel, ResponseModel
-from .effects import EffectIn
+from .common import MAX_PARAMETER_KEYS, Page, PlausibilityWarningOut, RequestModel, ResponseModel
+from .effects import EffectRef
 
 VEHICLE_EXAMPLE = {"name": "TTW CT29, softer steering damper", "preset": "ttw_ct29",
                    "parameters": {"steer_damping_Nms_per_rad": 12.0}}
@@ -18,7 +18,9 @@ class VehicleIn(RequestModel):
     """Create (POST) or replace (PUT) a vehicle.
 
     ``model`` may be left out when ``preset`` is given (it is the preset's model); when both
-    are given they must agree. ``parameters`` are overrides on top of the preset (or of the
+    are given they must agree. PUT replaces the whole vehicle: name, preset, overrides and effects
+    as sent (left out: none); only ``model`` may be left out without a preset, and then stays the
+    vehicle's model. ``parameters`` are overrides on top of the preset (or of the
     model's defaults); nested sets (e.g. ``tyre_shape``) merge key by key.
     """
 
@@ -27,8 +29,8 @@ class VehicleIn(RequestModel):
     preset: str | None = Field(None, max_length=64, description="Preset name (see GET /api/v1/presets)")
     parameters: dict[str, Any] = Field(default_factory=dict, max_length=MAX_PARAMETER_KEYS,
                                        description="Overrides, SI, field names of the parameter schema")
-    effects: list[EffectIn] = Field(default_factory=list, max_length=20,
-                                    description="Physical effects to enable (GET /api/v1/effects)")
+    effects: list[EffectRef] = Field(default_factory=list, max_length=20,
+                                    description="Physical effects to enable (GET /api/v1/effects): names, or {name, parameters}")
 
     model_config = ConfigDict(json_schema_extra={"examples": [VEHICLE_EXAMPLE]})
 
@@ -65,8 +67,5 @@ class VehicleOut(ResponseModel):
         "log_count": 0, "created_at": "2026-01-01T12:00:00Z", "updated_at": "2026-01-01T12:00:00Z"}]})
 
 
-class VehiclePage(ResponseModel):
-    items: list[VehicleOut]
-    total: int = Field(ge=0)
-
-    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0}]})
+class VehiclePage(Page[VehicleOut]):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"items": [], "total": 0, "limit": 100, "offset": 0}]})

@@ -3,25 +3,28 @@
 from __future__ import annotations
 
 import math
+import re
 from contextlib import contextmanager
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from ttw_core import stability
-from ttw_core.models import SpeedError, build_model, get_model_class
+from ttw_core.models import SpeedError
 from ttw_core.models.base import Model
 from ttw_core.units import kmh_to_mps, mps_to_kmh
 
 from ..schemas.analyses import (CriticalSpeedOut, DecayRateResult, ModeShapeOut, ModeShapesRequest, ModeShapesResult,
                                 RootLocusResult, ShapeComponent, SpeedRange, SweepRequest)
 from ..schemas.common import Complex
-from .container import Outcome, Services
 from .errors import InvalidRequest, ServiceError
-from .parameters import resolve_parameters, resolve_spec
-from .results import Task, TaskContext, computation
+from .parameters import resolve_spec, task_model
+from .tasks import Task, TaskContext
+
+if TYPE_CHECKING:  # the container runs these handlers' tasks; it imports this module's computations
+    from .container import Outcome, Services
 
 SPEEDS_LOC = ("body", "speeds_kmh")
 #: Run-time estimate of a sweep per speed [s] (measured: 100 speeds of ttw_ct29 in about 10 ms; x2 margin).
@@ -59,42 +62,34 @@ def expand_speeds(speeds: Sequence[float] | SpeedRange, max_speeds: int) -> list
     return values
 
 
-def build(task: Task) -> Model:
-    """The model of a task (its parameters were validated when the task was made)."""
-    from pydantic import ValidationError
-
-    cls = get_model_class(task.model)
+def speed_error(exc: SpeedError, model: Model, speeds_kmh: Sequence[float], loc: Sequence[str | int] = SPEEDS_LOC,
+                *, single: bool = False) -> InvalidRequest:
+    """The core's speed check (:meth:`Model.check_speeds`), as a 422 in the client's terms: the
+    index of the speed in the request and km/h."""
+    found = re.search(r"\[(\d+)\]", str(exc))
+    i = int(found.group(1)) if found else None
+    if i is None or i >= len(speeds_kmh):
+        return InvalidRequest.at(list(loc), str(exc), "speed_out_of_range")
     try:
-        params = cls.parameter_class.model_validate(task.parameters)
-        from .parameters import build_with_effects
-
-        return build_with_effects(task.model, params, task.inputs.get("effects") or ())
-    except ValidationError as exc:
-        from .errors import pydantic_errors
-
-        raise InvalidRequest(pydantic_errors(exc, ["body", "parameters"])) from None
-    except (ValueError, TypeError, ArithmeticError) as exc:
-        raise InvalidRequest.at(["body", "parameters"], str(exc)) from None
+        vmin_kmh = float(mps_to_kmh(model.min_speed_mps()))
+    except (ValueError, ArithmeticError):
+        return InvalidRequest.at(list(loc), str(exc), "speed_out_of_range")
+    return InvalidRequest.at(list(loc) if single else [*loc, i],
+                             f"{float(speeds_kmh[i]):.6g} km/h is outside the range of {model.name} with these "
+                             f"parameters (speed must be above {vmin_kmh:.6g} km/h)", "speed_out_of_range")
 
 
 def check_speeds(model: Model, speeds_kmh: Sequence[float], loc: Sequence[str | int] = SPEEDS_LOC,
                  *, single: bool = False) -> np.ndarray:
-    """Speeds in m/s, or 422 naming the first speed the model cannot take."""
-    v = np.atleast_1d(np.asarray(kmh_to_mps(np.asarray(speeds_kmh, dtype=float)), dtype=float))
-    with core_errors(loc):
-        vmin = model.min_speed_mps()
-    bad = np.flatnonzero(v <= vmin) if vmin > 0 else np.flatnonzero(v < 0)
-    if bad.size:
-        i = int(bad[0])
-        where = list(loc) if single else [*loc, i]
-        raise InvalidRequest.at(where, f"{float(speeds_kmh[i]):.6g} km/h is outside the range of {model.name} with "
-                                       f"these parameters (speed must be above {float(mps_to_kmh(vmin)):.6g} km/h)",
-                                "speed_out_of_range")
-    return v
+    """Speeds in m/s after the core's check (before a job is accepted); 422 naming the first
+    speed the model cannot take."""
+    with core_errors(loc, model=model, speeds_kmh=speeds_kmh, single=single):
+        return model.check_speeds(np.asarray(kmh_to_mps(np.asarray(speeds_kmh, dtype=float)), dtype=float))
 
 
 @contextmanager
-def core_errors(speed_loc: Sequence[str | int] = SPEEDS_LOC) -> Iterator[None]:
+def core_errors(speed_loc: Sequence[str | int] = SPEEDS_LOC, *, model: Model | None = None,
+                speeds_kmh: Sequence[float] | None = None, single: bool = False) -> Iterator[None]:
     """Errors the core raises for a client's input, as 422s.
 
     Parameters pass their own bounds one by one, yet some combinations (e.g. a length of
@@ -106,6 +101,8 @@ def core_errors(speed_loc: Sequence[str | int] = SPEEDS_LOC) -> Iterator[None]:
     except ServiceError:
         raise
     except SpeedError as exc:
+        if model is not None and speeds_kmh is not None:
+            raise speed_error(exc, model, speeds_kmh, speed_loc, single=single) from None
         raise InvalidRequest.at(list(speed_loc), str(exc), "speed_out_of_range") from None
     except np.linalg.LinAlgError as exc:
         raise InvalidRequest.at(["body", "parameters"], f"the model is singular with these parameters ({exc})",
@@ -117,9 +114,9 @@ def core_errors(speed_loc: Sequence[str | int] = SPEEDS_LOC) -> Iterator[None]:
                                 "model_error") from None
 
 
-def _sweep(model: Model, v_mps: np.ndarray) -> stability.EigenSweep:
-    with core_errors():
-        sweep = stability.eigen_sweep(model, v_mps)
+def _sweep(model: Model, speeds_kmh: Sequence[float]) -> stability.EigenSweep:
+    with core_errors(model=model, speeds_kmh=speeds_kmh):
+        sweep = stability.eigen_sweep(model, np.asarray(kmh_to_mps(np.asarray(speeds_kmh, dtype=float)), dtype=float))
     for mode in sweep.modes:
         if not np.all(np.isfinite(mode.eigenvalues)):
             raise InvalidRequest.at(["body", "parameters"], "the model gives non-finite eigenvalues with these parameters")
@@ -144,11 +141,10 @@ def _critical(sweep: stability.EigenSweep) -> list[CriticalSpeedOut]:
 
 # -- computations (cached) --------------------------------------------------------------
 
-@computation("root-locus")
 def compute_root_locus(task: Task, ctx: TaskContext) -> RootLocusResult:
-    model = build(task)
+    model = task_model(task)
     speeds = task.inputs["speeds_kmh"]
-    sweep = _sweep(model, check_speeds(model, speeds))
+    sweep = _sweep(model, speeds)
     ctx.progress(0.9)
     return RootLocusResult.model_validate({
         "model": task.model, "speeds_kmh": speeds, "state_names": list(sweep.state_names),
@@ -161,11 +157,10 @@ def compute_root_locus(task: Task, ctx: TaskContext) -> RootLocusResult:
         "cached": False})
 
 
-@computation("decay-rate")
 def compute_decay_rate(task: Task, ctx: TaskContext) -> DecayRateResult:
-    model = build(task)
+    model = task_model(task)
     speeds = task.inputs["speeds_kmh"]
-    sweep = _sweep(model, check_speeds(model, speeds))
+    sweep = _sweep(model, speeds)
     return DecayRateResult.model_validate({
         "model": task.model, "speeds_kmh": speeds,
         "modes": [{"label": m.label, "real_part_per_s": np.asarray(m.real_part_per_s, dtype=float).tolist()}
@@ -174,13 +169,11 @@ def compute_decay_rate(task: Task, ctx: TaskContext) -> DecayRateResult:
         "cached": False})
 
 
-@computation("mode-shapes")
 def compute_mode_shapes(task: Task, ctx: TaskContext) -> ModeShapesResult:
-    model = build(task)
+    model = task_model(task)
     speed_kmh = float(task.inputs["speed_kmh"])
-    v = check_speeds(model, [speed_kmh], ("body", "speed_kmh"), single=True)
-    with core_errors(["body", "speed_kmh"]):
-        shapes = stability.mode_shapes(model, float(v[0]))
+    with core_errors(["body", "speed_kmh"], model=model, speeds_kmh=[speed_kmh], single=True):
+        shapes = stability.mode_shapes(model, float(kmh_to_mps(speed_kmh)))
     modes = []
     for s in shapes:
         comps = []
@@ -202,44 +195,8 @@ def compute_mode_shapes(task: Task, ctx: TaskContext) -> ModeShapesResult:
 
 
 # -- request handlers ------------------------------------------------------------------
-
-def sweep_task(kind: str, resolved: Any, speeds_kmh: list[float]) -> Task:
-    return Task(kind, resolved.model, resolved.model_parameters_json, resolved.task_inputs({"speeds_kmh": speeds_kmh}),
-                resolved.model_parameters_canonical)
-
-
-def run_sweep(session: Session, services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
-    """Root locus or decay rate: cached, synchronous, or a job when long or asked for."""
-    settings = services.settings
-    resolved = resolve_spec(session, request)
-    speeds = expand_speeds(request.speeds_kmh, settings.max_speeds_per_sweep)
-    task = sweep_task(kind, resolved, speeds)
-
-    def precheck() -> None:
-        check_speeds(build(task), speeds)
-
-    return services.execute(session, task, background=background or len(speeds) > settings.sync_speeds_limit,
-                            precheck=precheck, cost_s=SWEEP_S_PER_SPEED * len(speeds))
-
-
-def run_mode_shapes(session: Session, services: Services, request: ModeShapesRequest, *, background: bool) -> Outcome:
-    resolved = resolve_spec(session, request)
-    task = Task("mode-shapes", resolved.model, resolved.model_parameters_json,
-                resolved.task_inputs({"speed_kmh": float(request.speed_kmh)}), resolved.model_parameters_canonical)
-
-    def precheck() -> None:
-        check_speeds(build(task), [request.speed_kmh], ("body", "speed_kmh"), single=True)
-
-    return services.execute(session, task, background=background, precheck=precheck, cost_s=0.05)
-
-
-# -- async entry points: a cached answer straight from the event loop -------------------
-
-def _speed_count(speeds: Sequence[float] | SpeedRange) -> int | float:
-    if isinstance(speeds, SpeedRange):
-        return range_count(speeds)
-    return len(speeds)
-
+# Each request is resolved once (on the event loop when it is inline and small, else in a
+# worker thread) into one task carrying the built model; the container answers it.
 
 #: Most parameter overrides resolved on the event loop (bigger requests resolve in a worker thread).
 LOOP_PARAMETER_KEYS = 64
@@ -249,38 +206,59 @@ def _small(request: Any) -> bool:
     return len(request.parameters or {}) <= LOOP_PARAMETER_KEYS and len(getattr(request, "effects", None) or ()) <= 8
 
 
-def _in_memory(services: Services, task: Task) -> Outcome | None:
-    body = services.store.peek(services.store.key(task))
-    return None if body is None else Outcome(body=body, cached=True)
+def _speed_count(speeds: Sequence[float] | SpeedRange) -> int | float:
+    return range_count(speeds) if isinstance(speeds, SpeedRange) else len(speeds)
+
+
+def _sweep_task(session: Session | None, services: Services, kind: str, request: SweepRequest) -> Task:
+    speeds = expand_speeds(request.speeds_kmh, services.settings.max_speeds_per_sweep)
+    return resolve_spec(session, request).task(kind, {"speeds_kmh": speeds})
+
+
+def _execute_sweep(session: Session, services: Services, task: Task, background: bool) -> Outcome:
+    speeds = task.inputs["speeds_kmh"]
+    return services.execute(session, task, background=background, size=len(speeds),
+                            precheck=lambda: check_speeds(task.built, speeds), cost_s=SWEEP_S_PER_SPEED * len(speeds))
+
+
+def _mode_shapes_task(session: Session | None, request: ModeShapesRequest) -> Task:
+    return resolve_spec(session, request).task("mode-shapes", {"speed_kmh": float(request.speed_kmh)})
+
+
+def _execute_mode_shapes(session: Session, services: Services, task: Task, background: bool) -> Outcome:
+    speed = task.inputs["speed_kmh"]
+    return services.execute(session, task, background=background,
+                            precheck=lambda: check_speeds(task.built, [speed], ("body", "speed_kmh"), single=True),
+                            cost_s=0.05)
+
+
+async def _answer(services: Services, request: Any, make_task, execute, background: bool, inline_ok: bool) -> Outcome:
+    """Resolve once: on the loop for a small inline request (a stored answer in the in-process
+    cache never leaves it), else in a worker thread with a session; then run in a worker thread."""
+    if inline_ok and request.vehicle_id is None and _small(request):
+        task = make_task(None)   # inline: no session needed
+        hit = services.peek(task)
+        if hit is not None:
+            return hit
+
+        def run_task() -> Outcome:
+            with services.db.session() as session:
+                return execute(session, services, task, background)
+        return await run_in_threadpool(run_task)
+
+    def run() -> Outcome:
+        with services.db.session() as session:
+            return execute(session, services, make_task(session), background)
+    return await run_in_threadpool(run)
 
 
 async def sweep(services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
-    """Root locus / decay rate. An inline request whose result is in the in-process cache is
-    answered on the event loop (CPU only, no I/O); anything else runs in the thread pool."""
-    if (request.vehicle_id is None and _speed_count(request.speeds_kmh) <= services.settings.sync_speeds_limit
-            and _small(request)):
-        resolved = resolve_spec(None, request)   # inline: no session needed
-        task = sweep_task(kind, resolved, expand_speeds(request.speeds_kmh, services.settings.max_speeds_per_sweep))
-        hit = _in_memory(services, task)
-        if hit is not None:
-            return hit
-
-    def run() -> Outcome:
-        with services.db.session() as session:
-            return run_sweep(session, services, kind, request, background=background)
-    return await run_in_threadpool(run)
+    """Root locus / decay rate."""
+    return await _answer(services, request, lambda session: _sweep_task(session, services, kind, request),
+                         _execute_sweep, background,
+                         _speed_count(request.speeds_kmh) <= services.settings.sync_speeds_limit)
 
 
 async def mode_shapes(services: Services, request: ModeShapesRequest, *, background: bool) -> Outcome:
-    if request.vehicle_id is None and _small(request):
-        resolved = resolve_spec(None, request)   # inline: no session needed
-        hit = _in_memory(services, Task("mode-shapes", resolved.model, resolved.model_parameters_json,
-                                        resolved.task_inputs({"speed_kmh": float(request.speed_kmh)}),
-                                        resolved.model_parameters_canonical))
-        if hit is not None:
-            return hit
-
-    def run() -> Outcome:
-        with services.db.session() as session:
-            return run_mode_shapes(session, services, request, background=background)
-    return await run_in_threadpool(run)
+    return await _answer(services, request, lambda session: _mode_shapes_task(session, request),
+                         _execute_mode_shapes, background, True)

@@ -1,4 +1,5 @@
-"""The per-application service objects (built in the lifespan, kept on ``app.state``)."""
+"""The per-application service objects (built in the lifespan, kept on ``app.state``), and the
+one place that decides and runs a computing request: stored answer, now, or as a job."""
 
 from __future__ import annotations
 
@@ -9,20 +10,11 @@ from typing import Callable
 from sqlalchemy.orm import Session
 
 from ..core.config import Settings
-from ..db.models import Job
 from ..db.session import Database
 from .jobs import JobManager
-from .results import ResultStore, Task
-
-
-@dataclass
-class Outcome:
-    """What a computing endpoint answers: a result body (200) or an accepted job (202)."""
-
-    body: str | None = None
-    cached: bool = False
-    job: Job | None = None
-
+from .outcomes import Outcome
+from .results import ResultStore
+from .tasks import Task, runs_in_background
 
 @dataclass
 class Services:
@@ -37,24 +29,33 @@ class Services:
         """The semaphore to hold around CPU work done in a request thread (not around I/O)."""
         return self.compute_slots
 
-    def execute(self, session: Session, task: Task, *, background: bool,
-                precheck: Callable[[], None] | None = None, cost_s: float = float("inf")) -> Outcome:
-        """Stored result if any; else run now, or as a job when ``background``.
+    def peek(self, task: Task) -> Outcome | None:
+        """The stored answer if it is in the in-process LRU (no I/O: safe on the event loop)."""
+        body = self.store.peek(self.store.key(task))
+        return None if body is None else Outcome(body=body)
 
-        ``precheck`` runs before a job is accepted, so that a request that would fail
-        answers its 422 at once rather than as a failed job. ``cost_s`` is the estimated run
-        time [s] (it picks the job queue). The session is closed before a synchronous
-        computation: no connection is held while computing (the computation opens its own
-        short sessions to read and write).
+    def execute(self, session: Session, task: Task, *, background: bool = False, size: float = 0.0,
+                precheck: Callable[[], None] | None = None, cost_s: float = float("inf")) -> Outcome:
+        """Stored result if any; else run now, or as a job (:func:`runs_in_background` decides).
+
+        ``size`` is the request's size in the unit of :data:`SYNC_LIMITS`; ``precheck`` runs
+        before a job is accepted, so that a request that would fail answers its 422 at once
+        rather than as a failed job; ``cost_s`` is the estimated run time [s] (it picks the job
+        queue). The session is closed before a synchronous computation: no connection is held
+        while computing (the computation opens its own short sessions to read and write).
         """
-        body = self.store.lookup(self.store.key(task))
+        key = self.store.key(task)
+        body = self.store.lookup(key)
         if body is not None:
-            return Outcome(body=body, cached=True)
-        if background:
+            return Outcome(body=body)
+        if runs_in_background(self.settings, task.kind, size, background):
             if precheck is not None:
                 precheck()
             return Outcome(job=self.jobs.submit(session, task, cost_s=cost_s))
         session.close()
         with self.computing():
-            body, cached = self.store.get_or_compute(task)
-        return Outcome(body=body, cached=cached)
+            body = self.store.lookup(key)   # computed by a concurrent identical request meanwhile
+            if body is not None:
+                return Outcome(body=body)
+            _, result = self.store.compute(task)
+        return Outcome(result=result)

@@ -26,17 +26,18 @@ class NotFound(ServiceError):
 
 
 class Conflict(ServiceError):
+    """409: why; ``location`` the existing resource the request collides with, if any (sent as the
+    ``Location`` header)."""
+
     status_code = 409
+
+    def __init__(self, detail: Any, *, location: str | None = None):
+        super().__init__(detail)
+        self.location = location
 
 
 class PayloadTooLarge(ServiceError):
     status_code = 413
-
-
-class Unavailable(ServiceError):
-    """A feature whose core module is not installed in this build."""
-
-    status_code = 501
 
 
 class InvalidRequest(ServiceError):

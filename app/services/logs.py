@@ -8,7 +8,7 @@ import io
 import json
 import math
 from pathlib import PurePath
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 from sqlalchemy import delete as sa_delete
@@ -18,10 +18,19 @@ from sqlalchemy.orm import Session
 from ..db.models import TrackLog as TrackLogRow
 from ..db.models import Vehicle
 from ..schemas.logs import FitOut, FitRequest, LogOut, LogSummary
-from .container import Outcome, Services
-from .errors import InvalidRequest, NotFound, PayloadTooLarge, Unavailable
-from .features import has_fitting, has_logs
-from .results import Task, TaskContext, computation
+from ttw_core.units import mps_to_kmh
+
+from .errors import Conflict, InvalidRequest, NotFound, PayloadTooLarge
+from .tasks import Task, TaskContext
+
+if TYPE_CHECKING:  # the container runs this module's tasks; it imports its computation
+    from .container import Outcome, Services
+
+def edge_kmh(speed_kmh: float) -> float:
+    """A speed as it is stored and answered [km/h]: the float noise of the m/s round trip left out
+    (``30 / 3.6 * 3.6 = 30.000000000000004`` is stored as 30.0)."""
+    return round(float(speed_kmh), 9)
+
 
 #: Run-time estimate of an Eq. 9 fit per sample [s] (bench_fitting: about 5 ms for 5,000 samples; x4 margin).
 FIT_S_PER_SAMPLE = 4e-6
@@ -55,7 +64,7 @@ def parse_log(data: bytes, *, fmt: str, speed_kmh: float | None, castor_trail_mm
 
     ``limits``: ``max_columns``, ``max_samples`` and (for .mat) ``max_inflated_bytes``, from
     :func:`parse_limits`."""
-    from ttw_core.io.logs import LogFormatError, read_csv, read_mat
+    from ttw_core.io import LogFormatError, read_csv, read_mat
 
     kwargs = dict(limits or {})
     if fmt != "mat":
@@ -113,7 +122,8 @@ def summarize(log: Any) -> LogSummary:
         channels=[{"name": k, "unit": log.units[k], "source_unit": (log.source_units or {}).get(k, log.units[k])}
                   for k in log.channels],
         n_samples=log.n_samples, sample_rate_hz=float(log.sample_rate_hz), start_s=float(t[0]), stop_s=float(t[-1]),
-        speed_kmh=float(log.speed_kmh), castor_trail_mm=None if log.castor_trail_mm is None else float(log.castor_trail_mm),
+        speed_kmh=edge_kmh(log.speed_kmh),
+        castor_trail_mm=None if log.castor_trail_mm is None else round(float(log.castor_trail_mm), 9),
         impulse=impulse, free_decay_window_s=window, notes=notes)
 
 
@@ -131,19 +141,23 @@ def _out(row: TrackLogRow, data: dict[str, Any] | None = None) -> LogOut:
                   summary=LogSummary.model_validate(row.summary), data=data)
 
 
-def _require_logs() -> None:
-    if not has_logs():
-        raise Unavailable("track logs are not available in this build of ttw_core")
-
-
 def create_log(session: Session, services: Services, *, stream: BinaryIO, filename: str | None,
                speed_kmh: float | None, castor_trail_mm: float | None, vehicle_id: int | None,
-               name: str | None, extra_columns: str = "raise") -> LogOut:
-    _require_logs()
+               name: str | None, extra_columns: str = "raise", allow_duplicate: bool = False) -> LogOut:
+    """Parse, summarise and store an upload. The same bytes stored already (same sha256) answer 409
+    naming the stored log (its URL in ``Location``), unless ``allow_duplicate``."""
     limit = services.settings.max_upload_bytes
     data = _read_limited(stream, limit)
     if not data:
         raise InvalidRequest.at(["body", "file"], "the file is empty")
+    sha256 = hashlib.sha256(data).hexdigest()
+    if not allow_duplicate:
+        same = session.execute(select(TrackLogRow.id, TrackLogRow.name).where(TrackLogRow.sha256 == sha256)
+                               .order_by(TrackLogRow.id).limit(1)).first()
+        if same is not None:
+            raise Conflict(f"this file is stored already as log {same.id} ({same.name!r}, same sha256 {sha256[:12]}...): "
+                           f"use it (GET /api/v1/logs/{same.id}), or send allow_duplicate=true to store a second copy",
+                           location=f"/api/v1/logs/{same.id}")
     if vehicle_id is not None and session.get(Vehicle, vehicle_id) is None:
         raise NotFound("vehicle", vehicle_id)
     label = PurePath(filename).name[:255] if filename else None
@@ -155,10 +169,10 @@ def create_log(session: Session, services: Services, *, stream: BinaryIO, filena
         summary = summarize(log)
         arrays = pack_arrays(log)
     row = TrackLogRow(name=(name or log.name or label or "log")[:200], vehicle_id=vehicle_id,
-                      speed_kmh=float(log.speed_kmh),
-                      castor_trail_mm=None if log.castor_trail_mm is None else float(log.castor_trail_mm),
+                      speed_kmh=edge_kmh(log.speed_kmh),
+                      castor_trail_mm=None if log.castor_trail_mm is None else round(float(log.castor_trail_mm), 9),
                       original_filename=label, format=fmt, size_bytes=len(data),
-                      sha256=hashlib.sha256(data).hexdigest(), content=data, arrays=arrays,
+                      sha256=sha256, content=data, arrays=arrays,
                       summary=summary.model_dump(mode="json"))
     session.add(row)
     session.commit()
@@ -231,7 +245,6 @@ def stream_log(services: Services, log_id: int):
     """(first chunk, iterator of the rest) of ``GET /logs/{id}?include_data=true``: the LogOut JSON
     with ``data`` written chunk by chunk (never the whole document in memory). The first chunk
     is made eagerly so a missing log is a 404, not a broken stream."""
-    _require_logs()
     with services.db.session() as session:
         row = _get(session, log_id)
         head = _out(row).model_dump_json(exclude={"data"})
@@ -269,7 +282,6 @@ def delete_log(session: Session, log_id: int, store=None) -> None:
 
 # -- the Eq. 9 fit ------------------------------------------------------------------------
 
-@computation("log-fit")
 def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
     from ttw_core.fitting import fit_log
 
@@ -302,19 +314,18 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
         loc = ["body", "window"] if field == "window" or "window" in str(exc) else ["body"]
         raise InvalidRequest.at(loc, str(exc), "fit_error") from None
     d = fit.to_dict(include_series=bool(opts["include_series"]))
+    speed_mps, trail_m = d.pop("speed_mps", None), d.pop("castor_trail_m", None)   # km/h and mm at the edge
+    d["speed_kmh"] = None if speed_mps is None else edge_kmh(float(mps_to_kmh(speed_mps)))
+    d["castor_trail_mm"] = None if trail_m is None else round(trail_m * 1000.0, 9)
     d["log_sha256"] = inp["sha256"]
     d["cached"] = False
     return FitOut.model_validate(d)
 
 
 def run_fit(session: Session, services: Services, log_id: int, request: FitRequest, *, background: bool = False) -> Outcome:
-    _require_logs()
-    if not has_fitting():
-        raise Unavailable("the Eq. 9 fit is not available in this build of ttw_core")
     row = _get(session, log_id)
     inputs = {"sha256": row.sha256, "format": row.format, "speed_kmh": row.speed_kmh,
               "castor_trail_mm": row.castor_trail_mm, "options": request.model_dump(mode="json")}
     task = Task("log-fit", "", {}, inputs)
     n = int((row.summary or {}).get("n_samples", 0))
-    return services.execute(session, task, background=background or n > services.settings.sync_fit_samples,
-                            cost_s=FIT_S_PER_SAMPLE * n)
+    return services.execute(session, task, background=background, size=n, cost_s=FIT_S_PER_SAMPLE * n)

@@ -1,23 +1,33 @@
-"""Turning (model, preset, overrides) or a stored vehicle into a validated parameter set.
+"""Turning (model, preset, overrides) or a stored vehicle into a validated parameter set, and
+building its core model once.
 
-Errors name the field the client sent (``["body", "parameters", "castor_trail_m"]``).
+Errors name the field the client sent (``["body", "parameters", "castor_trail_m"]``). A request
+enters this module once (:func:`resolve_spec`); the :class:`Resolved` it returns carries the
+validated set, its canonical JSON (the cache key's part) and, through :func:`model_of`, the
+built model (cached by that key), down to the computation.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any, Sequence
 
 from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
-from ttw_core.models import MODELS, get_model_class
+from ttw_core.effects import EffectParameterError, effect_from_dict, effects_from_dicts
+from ttw_core.models import MODELS, build_model, get_model_class
+from ttw_core.models.base import Model
 from ttw_core.params.base import ParameterSet
 from ttw_core.params.presets import PRESETS
 
 from ..db.models import Vehicle
 from .errors import InvalidRequest, NotFound, pydantic_errors
+from .tasks import Task, canonical_json
 
 
 @dataclass(frozen=True)
@@ -37,18 +47,18 @@ class Resolved:
     effects: tuple[dict[str, Any], ...] = ()
     version: int | None = None
 
-    def build(self):
-        """The core model with its effects."""
-        return build_with_effects(self.model, self.params, self.effects)
+    def build(self) -> Model:
+        """The core model with its effects (built once per parameter key, see :func:`model_of`)."""
+        return model_of(self.model, self.model_parameters_canonical, self.effects, self.params)
 
-    def task_inputs(self, inputs: dict[str, Any]) -> dict[str, Any]:
-        """Task inputs with the effects added (only when there are any, so keys of
-        effect-free requests do not change)."""
-        return {**inputs, "effects": list(self.effects)} if self.effects else inputs
+    def task(self, kind: str, inputs: dict[str, Any]) -> Task:
+        """The task of a computation on this vehicle, carrying the built model. The effects join
+        the inputs only when there are any (so keys of effect-free requests do not change)."""
+        inputs = {**inputs, "effects": list(self.effects)} if self.effects else inputs
+        return Task(kind, self.model, self.model_parameters_json, inputs, self.model_parameters_canonical,
+                    built=self.build())
 
     def __post_init__(self) -> None:
-        from .results import canonical_json
-
         if self.parameters_json is None:
             object.__setattr__(self, "parameters_json", self.params.model_dump(mode="json"))
         if self.parameters_canonical is None:
@@ -59,6 +69,54 @@ class Resolved:
             object.__setattr__(self, "model_parameters_canonical", canonical_json(physical))
 
 
+# -- built models, cached by their parameter key ---------------------------------------------
+
+#: Most models kept built (a model is small: its parameter set and a few cached matrices).
+MODEL_CACHE_ENTRIES = 128
+_MODELS: OrderedDict[tuple[str, str, str], Model] = OrderedDict()
+_MODELS_LOCK = threading.Lock()
+
+
+def model_of(model: str, parameters_canonical: str, effects: Sequence[dict[str, Any]] = (),
+             params: ParameterSet | None = None) -> Model:
+    """The core model of (model name, canonical parameter JSON, effects), built once and kept.
+
+    ``params`` is the validated set when the caller has it; otherwise (a job rebuilt from its
+    stored task) the JSON is validated here, and a set that no longer validates is a 422."""
+    key = (model, parameters_canonical, canonical_json(list(effects)))
+    with _MODELS_LOCK:
+        built = _MODELS.get(key)
+        if built is not None:
+            _MODELS.move_to_end(key)
+            return built
+    try:
+        if params is None:
+            params = get_model_class(model).parameter_class.model_validate(json.loads(parameters_canonical))
+        built = build_model(model, params, effects_from_dicts(effects) if effects else ())
+    except ValidationError as exc:
+        raise InvalidRequest(pydantic_errors(exc, ["body", "parameters"])) from None
+    except (ValueError, TypeError, ArithmeticError) as exc:
+        raise InvalidRequest.at(["body", "parameters"], str(exc)) from None
+    with _MODELS_LOCK:
+        _MODELS[key] = built
+        while len(_MODELS) > MODEL_CACHE_ENTRIES:
+            _MODELS.popitem(last=False)
+    return built
+
+
+def task_model(task: Task) -> Model:
+    """The model of a task: the one its request built, or the cached one of its parameter key."""
+    if task.built is not None:
+        return task.built
+    return model_of(task.model, task.parameters_canonical or canonical_json(task.parameters),
+                    task.inputs.get("effects") or ())
+
+
+def build_with_effects(model: str, params: ParameterSet, effects: Sequence[dict[str, Any]] = ()) -> Model:
+    """The core model of a validated set (for the stored vehicle versions of the validation loop)."""
+    return model_of(model, canonical_json(params.model_dump(mode="json")), effects, params)
+
+
 def resolve_parameters(model: str | None, preset: str | None, overrides: dict[str, Any] | None,
                        *, loc: Sequence[str | int] = ("body",)) -> Resolved:
     """Validate a model/preset/overrides triple (422 naming the field otherwise).
@@ -66,8 +124,6 @@ def resolve_parameters(model: str | None, preset: str | None, overrides: dict[st
     Memoised on the canonical JSON of the overrides (parameter sets are immutable), so the
     repeated requests a cache serves do not re-validate the same set.
     """
-    from .results import canonical_json
-
     try:
         memo_key = canonical_json(overrides or {})
     except (TypeError, ValueError):
@@ -77,8 +133,6 @@ def resolve_parameters(model: str | None, preset: str | None, overrides: dict[st
 
 @lru_cache(maxsize=512)
 def _resolve_memo(model: str | None, preset: str | None, overrides_json: str, loc: tuple) -> Resolved:
-    import json
-
     return _resolve(model, preset, json.loads(overrides_json), loc)
 
 
@@ -113,12 +167,10 @@ def validate_effects(model: str, items: Sequence[Any] | None, loc: Sequence[str 
     """Effects as validated, canonical JSON dicts (422 naming the effect and parameter otherwise)."""
     if not items:
         return ()
-    from ttw_core.effects import EffectParameterError, effect_from_dict
-
     out = []
     names = []
     for i, item in enumerate(items):
-        data = item.model_dump() if hasattr(item, "model_dump") else dict(item)
+        data = item.model_dump() if hasattr(item, "model_dump") else {"name": item} if isinstance(item, str) else dict(item)
         try:
             eff = effect_from_dict(data)
         except KeyError as exc:
@@ -132,13 +184,6 @@ def validate_effects(model: str, items: Sequence[Any] | None, loc: Sequence[str 
         names.append(eff.name)
         out.append(eff.to_dict())
     return tuple(out)
-
-
-def build_with_effects(model: str, params: ParameterSet, effects: Sequence[dict[str, Any]] = ()):
-    from ttw_core.effects import effects_from_dicts
-    from ttw_core.models import build_model
-
-    return build_model(model, params, effects_from_dicts(effects) if effects else ())
 
 
 def resolve_vehicle(session: Session, vehicle_id: int, *, loc: Sequence[str | int] = ("body", "vehicle_id")) -> Resolved:
@@ -163,11 +208,7 @@ def resolve_spec(session: Session, spec: Any) -> Resolved:
         return resolve_vehicle(session, spec.vehicle_id)
     resolved = resolve_parameters(spec.model, spec.preset, spec.parameters)
     effects = validate_effects(resolved.model, getattr(spec, "effects", None))
-    if effects:
-        from dataclasses import replace
-
-        resolved = replace(resolved, effects=effects)
-    return resolved
+    return replace(resolved, effects=effects) if effects else resolved
 
 
 def plausibility_warnings(model: str, parameters: dict[str, Any]) -> list[dict[str, Any]]:
@@ -175,9 +216,6 @@ def plausibility_warnings(model: str, parameters: dict[str, Any]) -> list[dict[s
 
     A set that no longer validates (e.g. stored before a bound tightened) gives one warning naming
     the fields instead of failing the read."""
-    from pydantic import ValidationError
-    from ttw_core.models import get_model_class
-
     try:
         cls = get_model_class(model).parameter_class
         params = cls.model_validate(parameters)

@@ -1,26 +1,18 @@
 """Content-addressed results: every analysis, simulation and fit is stored once.
 
-The key is the sha256 of the canonical JSON (sorted keys, no spaces, shortest float
-repr, NaN refused) of::
-
-    {"format": RESULT_FORMAT, "version": <ttw package version>, "kind": ...,
-     "model": ..., "parameters": <full parameter set>, "inputs": <normalised request>}
-
-so a new package version (or a change of the response format) never returns an old
-result; rows of other versions are purged at start-up. Bodies are stored as the JSON
-of the response *without* its ``cached`` flag, which is spliced in on the way out.
-A small in-process LRU sits in front of the table.
+A result is stored under its task's key (:meth:`.tasks.Task.key`) as the JSON of the response
+schema with ``cached: true``, which is exactly what a repeated request answers: the bytes go
+out unchanged (:func:`.outcomes.stored_body` is the one place that writes them, and the one place
+that sets ``cached``; a fresh result goes out as the schema instance, ``cached: false``, validated
+by FastAPI). Rows of other package versions are purged at start-up. A small in-process LRU
+sits in front of the table.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
 
 from pydantic import BaseModel
 from sqlalchemy import delete, select
@@ -28,111 +20,11 @@ from sqlalchemy.exc import IntegrityError
 
 from ..db.models import CachedResult
 from ..db.session import Database
+from .computations import run_task
+from .outcomes import stored_body
+from .tasks import Task, TaskContext, package_version
 
 log = logging.getLogger(__name__)
-
-#: Bump when the JSON shape of a stored result changes (invalidates every entry).
-RESULT_FORMAT = 1
-
-
-def package_version() -> str:
-    import ttw_core
-
-    return str(ttw_core.__version__)
-
-
-def canonical_json(obj: Any) -> str:
-    """Deterministic JSON: sorted keys, compact separators, NaN/inf refused."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
-
-
-@dataclass(frozen=True)
-class Task:
-    """A unit of cacheable work: which computation, on which vehicle, with which inputs.
-
-    Everything is plain JSON so a task can be hashed, stored as a job and rebuilt.
-    """
-
-    kind: str
-    model: str
-    parameters: dict[str, Any]
-    inputs: dict[str, Any]
-    #: ``canonical_json(parameters)`` when the caller has it already (memoised parameter sets).
-    parameters_canonical: str | None = field(default=None, compare=False, repr=False)
-
-    def key(self, version: str) -> str:
-        """sha256 of ``canonical_json({"format", "inputs", "kind", "model", "parameters", "version"})``,
-        assembled from its parts in sorted-key order (the same bytes, without re-encoding the parameters)."""
-        params = self.parameters_canonical or canonical_json(self.parameters)
-        text = (f'{{"format":{RESULT_FORMAT},"inputs":{canonical_json(self.inputs)},"kind":{canonical_json(self.kind)},'
-                f'"model":{canonical_json(self.model)},"parameters":{params},"version":{canonical_json(version)}}}')
-        return hashlib.sha256(text.encode()).hexdigest()
-
-    def to_record(self) -> dict[str, Any]:
-        return {"kind": self.kind, "model": self.model, "parameters": self.parameters, "inputs": self.inputs}
-
-    @classmethod
-    def from_record(cls, record: dict[str, Any]) -> "Task":
-        return cls(record["kind"], record["model"], record["parameters"], record["inputs"])
-
-
-@dataclass
-class TaskContext:
-    """What a computation may use besides its task: the database (e.g. a log's bytes) and a
-    progress callback (fraction 0-1; a no-op outside jobs)."""
-
-    db: Database | None = None
-    progress: Callable[[float], None] = field(default=lambda fraction: None)
-
-
-class Computation(Protocol):
-    def __call__(self, task: Task, ctx: TaskContext) -> BaseModel: ...
-
-
-#: kind -> computation returning the response schema instance (with cached=False).
-COMPUTATIONS: dict[str, Computation] = {}
-
-
-def computation(kind: str) -> Callable[[Computation], Computation]:
-    def deco(fn: Computation) -> Computation:
-        if kind in COMPUTATIONS and COMPUTATIONS[kind] is not fn:
-            raise ValueError(f"computation {kind!r} registered twice")
-        COMPUTATIONS[kind] = fn
-        return fn
-    return deco
-
-
-#: Modules whose import registers computations.
-COMPUTATION_MODULES = ("app.services.analyses", "app.services.simulations", "app.services.logs",
-                       "app.services.validation")
-
-
-def get_computation(kind: str) -> Computation:
-    if kind not in COMPUTATIONS:
-        import importlib
-
-        for name in COMPUTATION_MODULES:
-            importlib.import_module(name)
-    try:
-        return COMPUTATIONS[kind]
-    except KeyError:
-        raise KeyError(f"unknown computation {kind!r}; known: {sorted(COMPUTATIONS)}") from None
-
-
-def run_task(task: Task, ctx: TaskContext | None = None) -> BaseModel:
-    """Compute a task without any storage (the CLI uses this)."""
-    return get_computation(task.kind)(task, ctx or TaskContext())
-
-
-def serialize(result: BaseModel) -> str:
-    """Body to store: the response JSON without ``cached``."""
-    return result.model_dump_json(exclude={"cached"})
-
-
-def with_cached_flag(body: str, cached: bool) -> bytes:
-    """Splice ``"cached": <bool>`` into a stored body (a non-empty JSON object)."""
-    flag = b'{"cached":true,' if cached else b'{"cached":false,'
-    return flag + body[1:].encode()
 
 
 class ResultStore:
@@ -187,7 +79,8 @@ class ResultStore:
         return body
 
     def store(self, key: str, kind: str, body: str) -> None:
-        """Insert a result (its own transaction; a concurrent identical insert is fine)."""
+        """Insert a stored body (:func:`stored_body`; its own transaction; a concurrent identical
+        insert is fine)."""
         with self.db.session() as session:
             session.add(CachedResult(key=key, kind=kind, package_version=self.version, body=body))
             try:
@@ -197,23 +90,13 @@ class ResultStore:
         self._remember(key, body)
 
     # -- compute ---------------------------------------------------------------------
-    def compute(self, task: Task, ctx: TaskContext | None = None) -> tuple[str, str]:
-        """Run a task and store its result. Returns (key, body). No session is held meanwhile
-        (computations open their own short sessions)."""
-        result = get_computation(task.kind)(task, ctx or TaskContext(db=self.db))
-        body = serialize(result)
+    def compute(self, task: Task, ctx: TaskContext | None = None) -> tuple[str, BaseModel]:
+        """Run a task and store its result. Returns (key, the fresh result, ``cached=False``). No
+        session is held meanwhile (computations open their own short sessions)."""
+        result = run_task(task, ctx or TaskContext(db=self.db))
         key = self.key(task)
-        self.store(key, task.kind, body)
-        return key, body
-
-    def get_or_compute(self, task: Task) -> tuple[str, bool]:
-        """(body, cached)."""
-        key = self.key(task)
-        body = self.lookup(key)
-        if body is not None:
-            return body, True
-        _, body = self.compute(task)
-        return body, False
+        self.store(key, task.kind, stored_body(result))
+        return key, result
 
     def forget(self, keys) -> int:
         """Delete stored results (the table and the in-process LRU): dependent rows go with their sources."""

@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from sqlalchemy.orm import Session
 
+from ttw_core import simulation
 from ttw_core.models import SpeedError
+from ttw_core.units import kmh_to_mps
 
 from ..schemas.simulations import SimulationOut, SteerImpulseRequest
-from .analyses import build, check_speeds
-from .container import Outcome, Services
-from .errors import InvalidRequest, Unavailable
-from .features import has_simulation
-from .parameters import resolve_spec
-from .results import Task, TaskContext, computation
+from .analyses import check_speeds, speed_error
+from .errors import InvalidRequest
+from .parameters import resolve_spec, task_model
+from .tasks import Task, TaskContext
+
+if TYPE_CHECKING:  # the container runs this module's tasks; it imports its computation
+    from .container import Outcome, Services
 
 #: Nonlinear runs (solve_ivp) cost about this many linear samples per sample when routing to jobs.
 NONLINEAR_COST = 5
@@ -41,37 +45,32 @@ def n_samples(duration_s: float, sample_rate_hz: float, pre_trigger_s: float) ->
 
 
 def _torque(spec: dict | None):
-    from ttw_core.simulation import HalfSinePulse, RectangularPulse, SampledTorque
-
     if spec is None:
         return None
     kind = spec["type"]
     if kind == "half_sine":
-        return HalfSinePulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
+        return simulation.HalfSinePulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
     if kind == "rectangular":
-        return RectangularPulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
-    return SampledTorque(np.asarray(spec["time_s"], float), np.asarray(spec["torque_nm"], float))
+        return simulation.RectangularPulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
+    return simulation.SampledTorque(np.asarray(spec["time_s"], float), np.asarray(spec["torque_nm"], float))
 
 
 def _series(a) -> list[float]:
     return np.asarray(a, dtype=float).tolist()
 
 
-@computation("steer-impulse")
 def compute_steer_impulse(task: Task, ctx: TaskContext) -> SimulationOut:
-    from ttw_core import simulation
-
-    model = build(task)
+    model = task_model(task)
     inp = task.inputs
-    speed_mps = float(check_speeds(model, [inp["speed_kmh"]], ("body", "speed_kmh"), single=True)[0])
+    speed_mps = float(kmh_to_mps(float(inp["speed_kmh"])))
     try:
         torque = _torque(inp["torque"])
         res = simulation.simulate(model, speed_mps, torque, duration_s=inp["duration_s"],
                                   sample_rate_hz=inp["sample_rate_hz"], pre_trigger_s=inp["pre_trigger_s"],
                                   initial_state=inp["initial_state"], method=inp["method"], hold=inp["hold"],
                                   roll_limit_rad=inp["roll_limit_rad"])
-    except SpeedError as exc:
-        raise InvalidRequest.at(["body", "speed_kmh"], str(exc), "speed_out_of_range") from None
+    except SpeedError as exc:   # the core's speed check
+        raise speed_error(exc, model, [inp["speed_kmh"]], ("body", "speed_kmh"), single=True) from None
     except np.linalg.LinAlgError as exc:
         raise InvalidRequest.at(["body", "parameters"], f"the model is singular with these parameters ({exc})") from None
     except ValueError as exc:
@@ -105,8 +104,6 @@ def compute_steer_impulse(task: Task, ctx: TaskContext) -> SimulationOut:
 
 def run_steer_impulse(session: Session, services: Services, request: SteerImpulseRequest, *,
                       background: bool) -> Outcome:
-    if not has_simulation():
-        raise Unavailable("simulation is not available in this build of ttw_core")
     settings = services.settings
     resolved = resolve_spec(session, request)
     n = n_samples(request.duration_s, request.sample_rate_hz, request.pre_trigger_s)
@@ -129,15 +126,14 @@ def run_steer_impulse(session: Session, services: Services, request: SteerImpuls
         "roll_limit_rad": None if request.roll_limit_rad is None else float(request.roll_limit_rad),
         "include_states": bool(request.include_states),
     }
-    task = Task("steer-impulse", resolved.model, resolved.model_parameters_json, resolved.task_inputs(inputs),
-                resolved.model_parameters_canonical)
+    task = resolved.task("steer-impulse", inputs)
     cost = n * (NONLINEAR_COST if request.method == "nonlinear" else 1)
 
     def precheck() -> None:
-        model = build(task)
+        model = task.built
         check_speeds(model, [request.speed_kmh], ("body", "speed_kmh"), single=True)
         if request.method == "nonlinear" and not model.has_nonlinear:
             raise InvalidRequest.at(["body", "method"], f"model {model.name!r} has no nonlinear formulation; use 'linear'")
 
-    return services.execute(session, task, background=background or cost > settings.sync_simulation_samples,
-                            precheck=precheck, cost_s=SIMULATION_S_PER_SAMPLE * cost)
+    return services.execute(session, task, background=background, size=cost, precheck=precheck,
+                            cost_s=SIMULATION_S_PER_SAMPLE * cost)

@@ -12,7 +12,7 @@ import copy
 import hashlib
 import threading
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from pydantic import ValidationError
 from sqlalchemy import select
@@ -21,6 +21,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from ttw_core.models import get_model_class
+from ttw_core.validation.parameters import ALIASES   # one name that sets several fields
 
 from ..db.base import utcnow
 from ..db.models import Comparison as ComparisonRow
@@ -30,14 +31,15 @@ from ..db.models import Vehicle, VehicleVersion
 from ..schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, ComparisonRequest, DiagnosisOut,
                                   DiagnosisRequest, HistoryEntry, HistoryOut, StudyInfo, StudyLoadOut,
                                   StudyLoadRequest, VersionIn, VersionOut)
-from .container import Outcome, Services
 from .errors import Conflict, InvalidRequest, NotFound, pydantic_errors
-from .logs import load_logs, pack_arrays, parse_limits, summarize
+from .logs import edge_kmh, load_logs, pack_arrays, parse_limits, summarize
 from .parameters import build_with_effects, plausibility_warnings, validate_effects
-from .results import Task, TaskContext, computation, package_version
+from .tasks import Task, TaskContext, package_version, runs_in_background
 
-#: Parameter aliases of the core (one name sets several fields).
-from ttw_core.validation.parameters import ALIASES  # noqa: E402
+from .outcomes import Outcome, stored_body
+
+if TYPE_CHECKING:  # the container runs this module's tasks; it imports its computations
+    from .container import Services
 
 
 # -- lookups ---------------------------------------------------------------------------------
@@ -98,7 +100,7 @@ def _n_samples(rows: Sequence[TrackLogRow]) -> int:
 
 
 def _version_out(v: VehicleVersion) -> VersionOut:
-    return VersionOut(vehicle_id=v.vehicle_id, number=v.number, model=v.model, parameters=v.parameters,
+    return VersionOut(vehicle_id=v.vehicle_id, version=v.number, model=v.model, parameters=v.parameters,
                       effects=list(v.effects or []), note=v.note or "", created_at=v.created_at,
                       warnings=plausibility_warnings(v.model, v.parameters))
 
@@ -145,12 +147,12 @@ def run_comparison(services: Services, request: ComparisonRequest) -> Comparison
         version = VersionData.of(_version(session, vehicle, request.version))
         rows = _log_rows(session, vehicle, request.log_ids)
         log_ids, n = [r.id for r in rows], _n_samples(rows)
-        if n > services.settings.sync_comparison_samples:
+        if runs_in_background(services.settings, "comparison", n, False):
             inputs = {"vehicle_id": vehicle.id, "version": version.number, "log_ids": log_ids,
                       "log_sha256": [r.sha256 for r in rows], "effects_enabled": version.effects,
                       "calibrate": list(request.calibrate), "channels": list(request.channels)}
             task = Task("comparison", version.model, version.parameters, inputs)
-            return services.execute(session, task, background=True, cost_s=COMPARISON_S_PER_SAMPLE * n)
+            return services.execute(session, task, size=n, cost_s=COMPARISON_S_PER_SAMPLE * n)
     with services.computing():
         logs = load_logs(services.db, log_ids, services.settings)
         cmp_ = _compare(version, [logs[i] for i in sorted(log_ids)], request.calibrate, request.channels)
@@ -171,7 +173,6 @@ def _write_comparison(db: Any, vehicle_id: int, number: int, log_ids: Sequence[i
         return _comparison_out(row)
 
 
-@computation("comparison")
 def compute_comparison(task: Task, ctx: TaskContext) -> ComparisonOut:
     inp = task.inputs
     if ctx.db is None:
@@ -219,12 +220,14 @@ def submit_diagnosis(session: Session, services: Services, request: DiagnosisReq
               "try_effects": request.effects, "recalibrate": request.recalibrate, "channels": list(request.channels)}
     task = Task("diagnosis", version.model, version.parameters, inputs)
     key = services.store.key(task)
-    if services.store.lookup(key) is not None and session.get(DiagnosisRow, key) is None:
-        services.store.forget([key])   # its diagnosis row was deleted (another process's stale entry)
-    return services.execute(session, task, background=True)
+    if services.store.lookup(key) is not None:
+        if session.get(DiagnosisRow, key) is None:
+            services.store.forget([key])   # its diagnosis row was deleted (another process's stale entry)
+        else:   # made already: its current state (an accept since then included) is in its row
+            return Outcome(body=stored_body(get_diagnosis(session, key)))
+    return services.execute(session, task)
 
 
-@computation("diagnosis")
 def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     from ttw_core.validation import diagnose
 
@@ -249,7 +252,7 @@ def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     except ValueError as exc:
         raise _core_error(exc, ["body", "log_ids"]) from None
     d = _jsonable(diag.to_dict())
-    candidates = d.pop("candidates")
+    candidates = _with_rejections(d.pop("candidates"))
     out = DiagnosisOut(id=did, vehicle_id=inp["vehicle_id"], version=inp["version"], log_ids=inp["log_ids"],
                        candidates=candidates, **{k: v for k, v in d.items() if k != "id"})
     with ctx.db.session() as session:
@@ -272,11 +275,27 @@ def _has_comparison(session: Session, vehicle_id: int, version: int, log_ids: Se
     return any(sorted(r.log_ids) == sorted(log_ids) and not r.calibrate for r in rows)
 
 
+def rejection(candidate: dict[str, Any]) -> str | None:
+    """Why a candidate should not be accepted (None: it improves the criterion)."""
+    diff = candidate.get("criterion_difference")
+    if diff is None:
+        return "it could not be fitted (no criterion value)"
+    if diff >= 0:
+        return (f"it makes the criterion worse (difference {diff:+.4g}; negative is better): the data do not "
+                "support it")
+    return None
+
+
+def _with_rejections(candidates: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{**c, "rejected": rejection(c) is not None, "rejection_reason": rejection(c)} for c in candidates]
+
+
 def get_diagnosis(session: Session, diagnosis_id: str) -> DiagnosisOut:
     row = session.get(DiagnosisRow, diagnosis_id)
     if row is None:
         raise NotFound("diagnosis", diagnosis_id)
     data = {k: v for k, v in row.result.items() if k not in ("accepted_candidate", "accepted_version", "cached")}
+    data["candidates"] = _with_rejections(data.get("candidates", []))   # rows stored before the flag, too
     return DiagnosisOut(**data, accepted_candidate=row.accepted_candidate, accepted_version=row.accepted_version)
 
 
@@ -313,6 +332,10 @@ def _accept(services: Services, diagnosis_id: str, request: AcceptRequest) -> Ac
             names = [c["name"] for c in row.result["candidates"]]
             raise InvalidRequest.at(["body", "candidate"], f"no candidate {request.candidate!r} in diagnosis "
                                                            f"{diagnosis_id}; candidates: {names}")
+        reason = rejection(cand)
+        if reason is not None and not request.confirm:
+            raise InvalidRequest.at(["body", "confirm"], f"candidate {request.candidate!r} is rejected: {reason}; "
+                                                         "send confirm: true to accept it anyway", "rejected_candidate")
         if row.accepted_candidate is not None:
             raise Conflict(f"diagnosis {diagnosis_id} was already accepted ({row.accepted_candidate!r} -> version "
                            f"{row.accepted_version})")
@@ -472,17 +495,27 @@ def list_studies() -> list[StudyInfo]:
     return out
 
 
+def _free_name(session: Session, base: str) -> str:
+    """``base``, or ``base (2)``, ``base (3)``, ... : the first no vehicle has."""
+    taken = set(session.execute(select(Vehicle.name).where(Vehicle.name.startswith(base))).scalars())
+    if base not in taken:
+        return base
+    return next(f"{base} ({k})" for k in range(2, len(taken) + 3) if f"{base} ({k})" not in taken)
+
+
 def load_study(session: Session, name: str, request: StudyLoadRequest) -> StudyLoadOut:
-    """Create a vehicle for a shipped study and attach its logs (one transaction)."""
+    """Create a new vehicle for a shipped study and attach its logs (one transaction). Without
+    ``vehicle_name`` the vehicle is named ``study <name>``, or the first free ``study <name> (k)``."""
     from ttw_core.params.presets import get_preset
     from ttw_core.validation.studies import DATA_DIR, available_studies, load_study_meta
 
     if name not in available_studies():
         raise NotFound("study", name)
     meta = load_study_meta(name)
-    vname = request.vehicle_name or f"study {name}"
+    vname = request.vehicle_name or _free_name(session, f"study {name}")
     if session.execute(select(Vehicle.id).where(Vehicle.name == vname)).first() is not None:
-        raise Conflict(f"a vehicle named {vname!r} already exists")
+        raise Conflict(f"a vehicle named {vname!r} already exists: give another vehicle_name, or leave it out "
+                       "for a free name")
     preset = get_preset(meta["preset"])
     pj = preset.params.model_dump(mode="json")
     vehicle = Vehicle(name=vname, model=preset.model, preset=preset.name, overrides={}, parameters=pj, effects=[],
@@ -499,8 +532,8 @@ def load_study(session: Session, name: str, request: StudyLoadRequest) -> StudyL
         log = parse_log(data, fmt="csv", speed_kmh=float(f["speed_kmh"]), castor_trail_mm=None,
                         name=Path(f["file"]).stem, max_bytes=len(data) + 1)
         summary = summarize(log)
-        row = TrackLogRow(name=Path(f["file"]).stem, vehicle_id=vehicle.id, speed_kmh=float(log.speed_kmh),
-                          castor_trail_mm=None if log.castor_trail_mm is None else float(log.castor_trail_mm),
+        row = TrackLogRow(name=Path(f["file"]).stem, vehicle_id=vehicle.id, speed_kmh=edge_kmh(log.speed_kmh),
+                          castor_trail_mm=None if log.castor_trail_mm is None else round(float(log.castor_trail_mm), 9),
                           original_filename=Path(f["file"]).name, format="csv", size_bytes=len(data),
                           sha256=hashlib.sha256(data).hexdigest(), content=data, arrays=pack_arrays(log),
                           summary=summary.model_dump(mode="json"))
@@ -512,7 +545,7 @@ def load_study(session: Session, name: str, request: StudyLoadRequest) -> StudyL
     except IntegrityError:
         session.rollback()
         raise Conflict(f"a vehicle named {vname!r} was created by another request meanwhile") from None
-    return StudyLoadOut(study=name, vehicle_id=vehicle.id, log_ids=ids)
+    return StudyLoadOut(study=name, vehicle_id=vehicle.id, vehicle_name=vname, log_ids=ids)
 
 
 def _jsonable(obj: Any) -> Any:

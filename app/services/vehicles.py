@@ -99,7 +99,8 @@ def get_vehicle(session: Session, vehicle_id: int) -> VehicleOut:
 
 def replace_vehicle(session: Session, vehicle_id: int, data: VehicleIn) -> VehicleOut:
     vehicle = _get(session, vehicle_id)
-    resolved = resolve_parameters(data.model, data.preset, data.parameters)
+    model = data.model if data.model is not None or data.preset is not None else vehicle.model
+    resolved = resolve_parameters(model, data.preset, data.parameters)
     effects = list(validate_effects(resolved.model, data.effects))
     _check_name(session, data.name, exclude_id=vehicle_id)
     changed = (resolved.model != vehicle.model or resolved.parameters_json != vehicle.parameters

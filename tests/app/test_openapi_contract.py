@@ -15,7 +15,7 @@ import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis import checks
 
-from conftest import API, TOKEN
+from helpers import API, TOKEN
 
 from app.main import create_app
 

@@ -1,4 +1,4 @@
-"""Registry of physical effects (Issue 6, part 2).
+"""Physical effects and their registry (the explicit table of :mod:`ttw_core.effects.registry`).
 
 Each effect is a documented physical mechanism with named parameters (units,
 defaults, bounds) that a user adds to a model::
@@ -21,54 +21,10 @@ parameter of a tuple of effects (``frame_torsional_compliance.stiffness_Nm_per_r
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from .base import Effect, EffectParameterError, FitParameter, Parameter
-
-EFFECTS: dict[str, type[Effect]] = {}
-
-
-def register(cls: type[Effect]) -> type[Effect]:
-    """Class decorator adding an effect class to the registry (names unique)."""
-    name = getattr(cls, "name", None)
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ValueError(f"effect class {cls.__name__}: name must be an identifier, got {name!r}")
-    if name in EFFECTS and EFFECTS[name] is not cls:
-        raise ValueError(f"effect name {name!r} registered twice")
-    seen = set()
-    for p in cls.parameters:
-        if p.name in seen:
-            raise ValueError(f"effect {name!r}: parameter {p.name!r} declared twice")
-        seen.add(p.name)
-    bad = sorted(set(cls.zero_strength_values) - seen)
-    if bad:
-        raise ValueError(f"effect {name!r}: zero_strength_values name unknown parameters {bad}")
-    cls()                    # the defaults must validate
-    cls.zero_strength()      # and so must zero strength
-    EFFECTS[name] = cls
-    return cls
-
-
-def get_effect(name: str) -> type[Effect]:
-    """Effect class by registry name (KeyError listing the known names otherwise)."""
-    try:
-        return EFFECTS[name]
-    except KeyError:
-        raise KeyError(f"unknown effect {name!r}; known effects: {sorted(EFFECTS)}") from None
-
-
-def effect_from_dict(data: Mapping[str, Any]) -> Effect:
-    """Build an effect from ``{"name": ..., "parameters": {...}}`` (the REST layer's form)."""
-    return Effect.from_dict(data)
-
-
-def effects_from_dicts(items: Iterable[Mapping[str, Any]]) -> tuple[Effect, ...]:
-    return tuple(effect_from_dict(d) for d in items)
-
-
-def catalogue() -> list[dict[str, Any]]:
-    """JSON-able description of every registered effect (name, description, parameters ...)."""
-    return [EFFECTS[k].schema() for k in sorted(EFFECTS)]
+from .registry import EFFECTS, catalogue, effect_from_dict, effects_from_dicts, get_effect, register
 
 
 def _check_unique(effects: Sequence[Effect]) -> None:
@@ -111,16 +67,6 @@ def with_parameter_values(effects: Sequence[Effect], values: Mapping[str, float]
         changes.setdefault(eff_name, {})[par] = val
     return tuple(e.with_values(**changes[e.name]) if e.name in changes else e for e in effects)
 
-
-# Registration happens on import of the effect modules.
-from . import frame_lateral_compliance as _flc  # noqa: E402,F401
-from . import frame_torsional_compliance as _ftc  # noqa: E402,F401
-from . import rider_arms as _ra  # noqa: E402,F401
-from . import rider_lean as _rl  # noqa: E402,F401
-from . import speed_dependent_steering_damping as _sd  # noqa: E402,F401
-from . import steering_coulomb_friction as _cf  # noqa: E402,F401
-from . import tyre_carcass_compliance as _tcc  # noqa: E402,F401
-from . import tyre_relaxation_lag as _trl  # noqa: E402,F401
 
 __all__ = ["EFFECTS", "register", "get_effect", "effect_from_dict", "effects_from_dicts", "catalogue",
            "fittable_parameters", "fit_parameters", "with_parameter_values", "Effect", "Parameter", "FitParameter",

@@ -291,7 +291,7 @@ class Effect:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Effect":
-        """Inverse of :meth:`to_dict`. On the base class, dispatches on ``data["name"]``."""
+        """Inverse of :meth:`to_dict` (``ttw_core.effects.effect_from_dict`` picks the class by name)."""
         if not isinstance(data, Mapping):
             raise EffectParameterError(f"effect: expected a mapping with 'name' and 'parameters', got {data!r}")
         extra = sorted(set(data) - {"name", "parameters"})
@@ -299,12 +299,10 @@ class Effect:
             raise EffectParameterError(f"effect: unknown key(s) {extra}; expected 'name' and 'parameters'")
         name = data.get("name")
         if cls is Effect:
-            from . import get_effect
-            target = get_effect(str(name))
-        else:
-            target = cls
-            if name is not None and name != cls.name:
-                raise EffectParameterError(f"effect name {name!r} does not match {cls.name!r}")
+            raise TypeError("Effect.from_dict needs an effect class; ttw_core.effects.effect_from_dict finds it by name")
+        target = cls
+        if name is not None and name != cls.name:
+            raise EffectParameterError(f"effect name {name!r} does not match {cls.name!r}")
         params = data.get("parameters") or {}
         if not isinstance(params, Mapping):
             raise EffectParameterError(f"{target.name}.parameters: expected a mapping, got {params!r}")
@@ -331,3 +329,24 @@ class Effect:
 
 def _rebuild(cls: type[Effect], values: dict[str, Any]) -> Effect:
     return cls(**values)
+
+
+def register(cls: type[Effect]) -> type[Effect]:
+    """Class decorator checking an effect class's declaration where it is defined: an identifier
+    name, parameters declared once, ``zero_strength_values`` naming declared parameters, defaults
+    and zero strength that validate. It adds the class to no table: the registry is the explicit
+    table of :mod:`ttw_core.effects.registry`."""
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"effect class {cls.__name__}: name must be an identifier, got {name!r}")
+    seen = set()
+    for p in cls.parameters:
+        if p.name in seen:
+            raise ValueError(f"effect {name!r}: parameter {p.name!r} declared twice")
+        seen.add(p.name)
+    bad = sorted(set(cls.zero_strength_values) - seen)
+    if bad:
+        raise ValueError(f"effect {name!r}: zero_strength_values name unknown parameters {bad}")
+    cls()                    # the defaults must validate
+    cls.zero_strength()      # and so must zero strength
+    return cls

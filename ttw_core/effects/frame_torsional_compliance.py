@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from . import register
+from .base import register
 from .base import Effect, Parameter
 from .contributions import StructuralDof
 

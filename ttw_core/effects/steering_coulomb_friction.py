@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from . import register
+from .base import register
 from .base import Effect, Parameter
 from .contributions import GeneralizedForce, SteerImpedance
 

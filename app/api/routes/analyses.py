@@ -11,7 +11,7 @@ from ...schemas.common import responses
 from ...schemas.jobs import JobAccepted
 from ...services import analyses as service
 from ..deps import ServicesDep, WriteAccess
-from ._util import BACKGROUND_DOC, outcome_response
+from ..outcome import BACKGROUND_DOC, outcome_response
 
 router = APIRouter(prefix="/analyses", tags=["analyses"])
 

@@ -2,13 +2,11 @@ from __future__ import annotations
 
 import anyio
 import anyio.to_thread
-from fastapi import APIRouter, Request
-from fastapi.responses import JSONResponse
+from fastapi import APIRouter, Request, Response
 from sqlalchemy import text
 
 from ...schemas.health import Health
-from ...services.features import available_features
-from ...services.results import package_version
+from ...services.tasks import package_version
 
 router = APIRouter(tags=["service"])
 
@@ -29,7 +27,7 @@ def _probe(db) -> str:
 
 @router.get("/health", response_model=Health, summary="Status and version",
             responses={503: {"model": Health, "description": "Database unreachable"}})
-async def health(request: Request):
+async def health(request: Request, response: Response) -> Health:
     """Async, with its own two-thread limiter for the database probe: it never queues behind the
     request threads or the job workers (a full job queue leaves it fast)."""
     database = "unavailable"
@@ -39,6 +37,5 @@ async def health(request: Request):
             database = await anyio.to_thread.run_sync(_probe, services.db, limiter=_limiter())
         except Exception:
             database = "unavailable"
-    body = Health(status="ok" if database == "ok" else "degraded", version=package_version(), database=database,
-                  features=available_features())
-    return JSONResponse(body.model_dump(mode="json"), status_code=200 if database == "ok" else 503)
+    response.status_code = 200 if database == "ok" else 503
+    return Health(status="ok" if database == "ok" else "degraded", version=package_version(), database=database)

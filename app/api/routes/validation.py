@@ -9,14 +9,14 @@ from fastapi import APIRouter, Path, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 
 from ...schemas.common import MAX_ID, responses
-from ...schemas.effects import EffectInfo, effect_catalogue
+from ...schemas.effects import EffectPage, effect_catalogue
 from ...schemas.jobs import JobAccepted
-from ...schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, ComparisonRequest, DiagnosisOut,
-                                   DiagnosisRequest, HistoryOut, StudyInfo, StudyLoadOut, StudyLoadRequest,
-                                   VersionIn, VersionOut)
+from ...schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, ComparisonPage, ComparisonRequest,
+                                   DiagnosisOut, DiagnosisRequest, HistoryOut, StudyLoadOut, StudyLoadRequest,
+                                   StudyPage, VersionIn, VersionOut, VersionPage)
 from ...services import validation as service
-from ..deps import ServicesDep, SessionDep, WriteAccess
-from ._util import outcome_response
+from ..deps import PageDep, ServicesDep, SessionDep, WriteAccess
+from ..outcome import outcome_response
 
 router = APIRouter(tags=["validation"])
 
@@ -25,9 +25,10 @@ DiagnosisId = Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[0-9a-
 StudyName = Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_]+$")]
 
 
-@router.get("/effects", response_model=list[EffectInfo], summary="Physical effects a vehicle can enable")
-def list_effects():
-    return effect_catalogue()
+@router.get("/effects", response_model=EffectPage, summary="Physical effects a vehicle can enable")
+def list_effects(page: PageDep):
+    items = effect_catalogue()
+    return EffectPage(items=page.slice(items), total=len(items), limit=page.limit, offset=page.offset)
 
 
 @router.post("/comparisons", response_model=ComparisonOut, status_code=status.HTTP_201_CREATED,
@@ -48,10 +49,11 @@ def get_comparison(comparison_id: Annotated[int, Path(ge=1, le=MAX_ID)], session
     return service.get_comparison(session, comparison_id)
 
 
-@router.get("/vehicles/{vehicle_id}/comparisons", response_model=list[ComparisonOut],
-            summary="Every comparison of a vehicle", responses=responses(404))
-def list_comparisons(vehicle_id: VehicleId, session: SessionDep):
-    return service.list_comparisons(session, vehicle_id)
+@router.get("/vehicles/{vehicle_id}/comparisons", response_model=ComparisonPage,
+            summary="Comparisons of a vehicle, oldest first", responses=responses(404))
+def list_comparisons(vehicle_id: VehicleId, session: SessionDep, page: PageDep):
+    items = service.list_comparisons(session, vehicle_id)
+    return ComparisonPage(items=page.slice(items), total=len(items), limit=page.limit, offset=page.offset)
 
 
 @router.post("/diagnoses", dependencies=[WriteAccess], status_code=status.HTTP_202_ACCEPTED,
@@ -84,10 +86,11 @@ def create_version(vehicle_id: VehicleId, data: VersionIn, services: ServicesDep
     return service.create_version(services, vehicle_id, data)
 
 
-@router.get("/vehicles/{vehicle_id}/versions", response_model=list[VersionOut], summary="Versions of a vehicle",
+@router.get("/vehicles/{vehicle_id}/versions", response_model=VersionPage, summary="Versions of a vehicle, in order",
             responses=responses(404))
-def list_versions(vehicle_id: VehicleId, session: SessionDep):
-    return service.list_versions(session, vehicle_id)
+def list_versions(vehicle_id: VehicleId, session: SessionDep, page: PageDep):
+    items = service.list_versions(session, vehicle_id)
+    return VersionPage(items=page.slice(items), total=len(items), limit=page.limit, offset=page.offset)
 
 
 @router.get("/vehicles/{vehicle_id}/history", response_model=HistoryOut,
@@ -97,9 +100,10 @@ def get_history(vehicle_id: VehicleId, session: SessionDep):
     return service.history(session, vehicle_id)
 
 
-@router.get("/studies", response_model=list[StudyInfo], summary="Shipped synthetic validation studies")
-def list_studies():
-    return service.list_studies()
+@router.get("/studies", response_model=StudyPage, summary="Shipped synthetic validation studies")
+def list_studies(page: PageDep):
+    items = service.list_studies()
+    return StudyPage(items=page.slice(items), total=len(items), limit=page.limit, offset=page.offset)
 
 
 @router.post("/studies/{name}/load", response_model=StudyLoadOut, status_code=status.HTTP_201_CREATED,

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Path, Query, Response, status
 from ...schemas.common import MAX_ID, responses
 from ...schemas.vehicles import VehicleIn, VehicleOut, VehiclePage
 from ...services import vehicles as service
-from ..deps import ServicesDep, SessionDep, WriteAccess
+from ..deps import PageDep, ServicesDep, SessionDep, WriteAccess
 
 router = APIRouter(prefix="/vehicles", tags=["vehicles"])
 
@@ -26,12 +26,9 @@ def create_vehicle(data: VehicleIn, session: SessionDep, response: Response):
 
 
 @router.get("", response_model=VehiclePage, summary="List vehicles")
-def list_vehicles(session: SessionDep,
-                  model: Annotated[str | None, Query(max_length=64)] = None,
-                  limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-                  offset: Annotated[int, Query(ge=0, le=10**12)] = 0):
-    items, total = service.list_vehicles(session, model=model, limit=limit, offset=offset)
-    return VehiclePage(items=items, total=total)
+def list_vehicles(session: SessionDep, page: PageDep, model: Annotated[str | None, Query(max_length=64)] = None):
+    items, total = service.list_vehicles(session, model=model, limit=page.limit, offset=page.offset)
+    return VehiclePage(items=items, total=total, limit=page.limit, offset=page.offset)
 
 
 @router.get("/{vehicle_id}", response_model=VehicleOut, summary="One vehicle", responses=responses(404))
@@ -40,7 +37,8 @@ def get_vehicle(vehicle_id: VehicleId, session: SessionDep):
 
 
 @router.put("/{vehicle_id}", response_model=VehicleOut, dependencies=[WriteAccess],
-            summary="Replace a vehicle (409 if it changed meanwhile or the name is taken)",
+            summary="Replace a vehicle: name, preset, overrides, effects as sent; model kept when left out "
+                    "(409 if it changed meanwhile or the name is taken)",
             responses=responses(401, 404, 409, 413))
 def replace_vehicle(vehicle_id: VehicleId, data: VehicleIn, session: SessionDep):
     return service.replace_vehicle(session, vehicle_id, data)

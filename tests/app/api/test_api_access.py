@@ -1,6 +1,6 @@
 """Bearer token on writes, open reads, CORS."""
 
-from conftest import API, TOKEN
+from helpers import API, TOKEN
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 VEHICLE = {"name": "v", "preset": "ttw_ct29"}

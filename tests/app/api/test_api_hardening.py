@@ -14,7 +14,7 @@ import pytest
 import scipy.io as sio
 from sqlalchemy import text
 
-from conftest import API, TOKEN, assert_422_at, wait_for_job
+from helpers import API, TOKEN, assert_422_at, wait_for_job
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 READ_TOKEN = "read-only-token-for-tests"
@@ -193,8 +193,18 @@ def test_a_diagnosis_after_delete_and_reload_is_made_again_and_can_be_accepted(c
     vid2, diag2 = _load_and_diagnose(client)
     assert vid2 != vid and diag2["id"] != diag["id"]
     assert client.get(f"{API}/diagnoses/{diag2['id']}").status_code == 200
-    cand = diag2["candidates"][0]["name"]
-    assert client.post(f"{API}/diagnoses/{diag2['id']}/accept", json={"candidate": cand}).status_code == 201
+    cand = diag2["candidates"][0]
+    # the control study needs no recalibration: the candidate makes the criterion worse, so it is rejected
+    assert cand["rejected"] is True and "worse" in cand["rejection_reason"]
+    assert_422_at(client.post(f"{API}/diagnoses/{diag2['id']}/accept", json={"candidate": cand["name"]}),
+                  "body", "confirm")
+    ok = client.post(f"{API}/diagnoses/{diag2['id']}/accept", json={"candidate": cand["name"], "confirm": True})
+    assert ok.status_code == 201, ok.text
+    # a repeated POST shows the diagnosis as it is now: accepted
+    now = client.post(f"{API}/diagnoses", json={"vehicle_id": vid2, "version": 1, "effects": [],
+                                                 "recalibrate": ["steer_damping_Nms_per_rad"]})
+    assert now.status_code == 200 and now.json()["cached"] is True
+    assert now.json()["accepted_candidate"] == cand["name"] and now.json()["accepted_version"] == 2
 
 
 def test_a_large_comparison_is_a_job(make_client):

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from conftest import API, assert_422_at
+from helpers import API, assert_422_at
 
 
 def test_json_body_above_the_limit_is_413(make_client):

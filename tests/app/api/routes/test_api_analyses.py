@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from conftest import API, assert_422_at, wait_for_job
+from helpers import API, assert_422_at, wait_for_job
 
 RL = f"{API}/analyses/root-locus"
 DR = f"{API}/analyses/decay-rate"
@@ -171,3 +171,24 @@ def test_background_flag_and_invalid_job_request_answers_422_at_once(client):
     bad = client.post(RL, params={"background": "true"}, json={"preset": "ttw_ct29", "speeds_kmh": [1, 30]})
     assert_422_at(bad, "body", "speeds_kmh", 0)
     assert client.get(f"{API}/jobs").json()["total"] == 1
+
+
+def test_422_locations_are_in_the_clients_terms(client):
+    """No pydantic union tags (``list[constrained-float]``, ``function-after[...]``) in ``loc``."""
+    bad_speed = client.post(f"{API}/analyses/root-locus", json={"preset": "ttw_ct29", "speeds_kmh": [20, 30, -5]})
+    assert [e["loc"] for e in bad_speed.json()["detail"]] == [["body", "speeds_kmh", 2]]
+    bad_range = client.post(f"{API}/analyses/root-locus",
+                            json={"preset": "ttw_ct29", "speeds_kmh": {"start": 50, "stop": 20, "step": 5}})
+    assert [e["loc"] for e in bad_range.json()["detail"]] == [["body", "speeds_kmh"]]
+    assert "must not be below" in bad_range.json()["detail"][0]["msg"]
+    for r in (bad_speed, bad_range):
+        assert not any("[" in str(p) or "constrained" in str(p) for e in r.json()["detail"] for p in e["loc"])
+
+
+def test_a_speed_below_the_models_range_is_the_cores_check_as_a_422(client):
+    # ttw_ct29 is defined above 12.63 km/h (README); the request's index and km/h in the answer
+    for params in ({}, {"background": True}):
+        r = client.post(f"{API}/analyses/root-locus", params=params, json={"preset": "ttw_ct29", "speeds_kmh": [5, 8, 60]})
+        body = assert_422_at(r, "body", "speeds_kmh", 0)
+        msg = body["detail"][0]["msg"]
+        assert msg.startswith("5 km/h is outside the range of sharp71_equivalent") and "above 12.6" in msg

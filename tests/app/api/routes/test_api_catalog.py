@@ -1,4 +1,4 @@
-from conftest import API
+from helpers import API
 
 
 def test_models_list_name_description_dofs_states_and_parameter_schema(client):
@@ -6,7 +6,8 @@ def test_models_list_name_description_dofs_states_and_parameter_schema(client):
 
     r = client.get(f"{API}/models")
     assert r.status_code == 200
-    models = {m["name"]: m for m in r.json()}
+    assert r.json()["total"] == len(MODELS) and r.json()["offset"] == 0
+    models = {m["name"]: m for m in r.json()["items"]}
     assert set(models) == set(MODELS)
     m = models["sharp71_equivalent"]
     assert [d["name"] for d in m["degrees_of_freedom"]] == ["y", "psi", "phi", "delta"]
@@ -24,10 +25,12 @@ def test_one_model_and_unknown_model(client):
 def test_presets_list_the_four_parameter_sets(client):
     r = client.get(f"{API}/presets")
     assert r.status_code == 200
-    names = {p["name"] for p in r.json()}
+    names = {p["name"] for p in r.json()["items"]}
     assert {"ttw_ct15", "ttw_ct29", "ttw_ct46", "meijaard2007_benchmark"} <= names
     only = client.get(f"{API}/presets", params={"model": "whipple_benchmark"}).json()
-    assert [p["name"] for p in only] == ["meijaard2007_benchmark"]
+    assert [p["name"] for p in only["items"]] == ["meijaard2007_benchmark"] and only["total"] == 1
+    page = client.get(f"{API}/presets", params={"limit": 1, "offset": 1}).json()
+    assert len(page["items"]) == 1 and page["total"] == len(names) and page["items"][0]["name"] == sorted(names)[1]
 
 
 def test_preset_detail_has_the_parameters(client):

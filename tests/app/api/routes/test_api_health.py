@@ -1,7 +1,7 @@
-from conftest import API
+from helpers import API
 
 
-def test_health_reports_status_version_and_features(client):
+def test_health_reports_status_and_version(client):
     import ttw_core
 
     r = client.get(f"{API}/health")
@@ -9,7 +9,7 @@ def test_health_reports_status_version_and_features(client):
     body = r.json()
     assert body["status"] == "ok" and body["database"] == "ok"
     assert body["version"] == ttw_core.__version__
-    assert set(body["features"]) == {"stability", "simulation", "logs", "fitting"}
+    assert set(body) == {"status", "version", "api_version", "database"}
 
 
 def test_health_is_503_when_the_database_is_unreachable(client):

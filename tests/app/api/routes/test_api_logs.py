@@ -2,7 +2,7 @@ import io
 
 import pytest
 
-from conftest import API, assert_422_at
+from helpers import API, assert_422_at
 
 LOGS = f"{API}/logs"
 
@@ -110,7 +110,10 @@ def test_fit_is_cached_and_shared_by_identical_logs(client, synthetic_log_csv, c
     assert body["cached"] is False and len(body["modes"]) == 2 and body["window_method"] == "auto"
     freqs = sorted(m["frequency_hz"] for m in body["modes"])
     assert 1.0 < freqs[0] < 2.0  # the CT29 weave at 77 km/h, about 1.5 Hz (model used to make the log)
-    twin = _upload(client, synthetic_log_csv, name="same bytes").json()["id"]
+    dup = _upload(client, synthetic_log_csv, name="same bytes")   # the same file again: 409 naming the stored log
+    assert dup.status_code == 409 and f"log {lid}" in dup.json()["detail"] and dup.headers["Location"] == f"{LOGS}/{lid}"
+    twin = _upload(client, synthetic_log_csv, name="same bytes", allow_duplicate="true").json()["id"]
+    assert twin != lid
     again = client.post(f"{LOGS}/{twin}/fit", json={"n_modes": 2})
     assert again.json()["cached"] is True
     assert count_core_calls["fit_log"] == 1
@@ -129,7 +132,7 @@ def test_fit_without_body_and_invalid_options(client, synthetic_log_csv):
 
 
 def test_fit_of_a_long_log_becomes_a_job(make_client, synthetic_log_csv):
-    from conftest import wait_for_job
+    from helpers import wait_for_job
 
     client = make_client(sync_fit_samples=1000)
     lid = _upload(client, synthetic_log_csv).json()["id"]

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import API, assert_422_at, wait_for_job
+from helpers import API, assert_422_at, wait_for_job
 
 SI = f"{API}/simulations/steer-impulse"
 BASE = {"preset": "ttw_ct29", "speed_kmh": 65, "duration_s": 2.0, "pre_trigger_s": 0.1,

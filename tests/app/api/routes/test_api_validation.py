@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import API, assert_422_at, wait_for_job
+from helpers import API, assert_422_at, wait_for_job
 
 
 def _upload_study(client, name: str, preset: str = "ttw_ct29") -> tuple[int, list[int]]:
@@ -32,10 +32,10 @@ def _upload_study(client, name: str, preset: str = "ttw_ct29") -> tuple[int, lis
 def test_effects_catalogue(client):
     r = client.get(f"{API}/effects")
     assert r.status_code == 200
-    names = {e["name"] for e in r.json()}
+    names = {e["name"] for e in r.json()["items"]}
     assert {"frame_torsional_compliance", "frame_lateral_compliance", "steering_coulomb_friction", "rider_lean",
             "tyre_relaxation_lag"} <= names
-    for e in r.json():
+    for e in r.json()["items"]:
         assert e["description"] and e["parameters"] is not None
 
 
@@ -53,9 +53,9 @@ def test_vehicle_with_effects_and_its_versions(client):
     r = client.post(f"{API}/vehicles/{v['id']}/versions", json={"effects": [], "parameters": {"steer_damping_Nms_per_rad": 12.0},
                                                               "note": "by hand"})
     assert r.status_code == 201, r.text
-    assert r.json()["number"] == 2 and r.json()["effects"] == []
+    assert r.json()["version"] == 2 and r.json()["effects"] == []
     versions = client.get(f"{API}/vehicles/{v['id']}/versions").json()
-    assert [x["number"] for x in versions] == [1, 2]
+    assert [x["version"] for x in versions["items"]] == [1, 2] and versions["total"] == 2
     assert client.get(f"{API}/vehicles/{v['id']}").json()["version"] == 2
 
 
@@ -83,12 +83,18 @@ def test_comparison_errors(client):
 
 
 def test_studies_listing_and_loading(client):
-    studies = {s["name"]: s for s in client.get(f"{API}/studies").json()}
+    studies = {s["name"]: s for s in client.get(f"{API}/studies").json()["items"]}
     assert "control" in studies and studies["control"]["expected_verdict"] == "adequate"
     r = client.post(f"{API}/studies/control/load", json={})
     assert r.status_code == 201, r.text
     assert len(r.json()["log_ids"]) == studies["control"]["n_logs"]
-    assert client.post(f"{API}/studies/control/load", json={}).status_code == 409
+    first = client.get(f"{API}/vehicles/{r.json()['vehicle_id']}").json()["name"]
+    assert r.json()["vehicle_name"] == first == "study control"
+    again = client.post(f"{API}/studies/control/load", json={})   # a reload picks a free name
+    assert again.status_code == 201 and again.json()["vehicle_name"] == "study control (2)"
+    assert again.json()["vehicle_id"] != r.json()["vehicle_id"]
+    taken = client.post(f"{API}/studies/control/load", json={"vehicle_name": "study control"})
+    assert taken.status_code == 409 and "vehicle_name" in taken.json()["detail"]
     assert client.post(f"{API}/studies/nope/load", json={}).status_code == 404
 
 
@@ -115,7 +121,7 @@ def test_recalibration_loop_end_to_end(client):
     assert_422_at(client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": "nope"}), "body", "candidate")
     acc = client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": best["name"]})
     assert acc.status_code == 201, acc.text
-    assert acc.json()["version"]["number"] == 2
+    assert acc.json()["version"]["version"] == 2
     assert acc.json()["version"]["parameters"]["steer_damping_Nms_per_rad"] == pytest.approx(11.0, abs=0.5)
     after = acc.json()["comparison"]["total_error"]
     assert after < 0.8 * before

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import API, wait_for_job
+from helpers import API, wait_for_job
 from test_api_validation import _upload_study
 
 from ttw_core.validation.studies import STUDIES, available_studies, load_study_meta

@@ -1,6 +1,6 @@
 import pytest
 
-from conftest import API, assert_422_at
+from helpers import API, assert_422_at
 
 V = f"{API}/vehicles"
 
@@ -107,3 +107,22 @@ def test_put_with_invalid_parameters_leaves_the_vehicle_unchanged(client):
     r = client.put(f"{V}/{vid}", json={"name": "changed", "preset": "ttw_ct29", "parameters": {"castor_trail_m": 9}})
     assert_422_at(r, "body", "parameters", "castor_trail_m")
     assert client.get(f"{V}/{vid}").json()["name"] == "ct29 soft damper"
+
+
+def test_put_replaces_the_vehicle_and_keeps_its_model_when_left_out(client):
+    v = client.post(f"{API}/vehicles", json={"name": "put me", "preset": "ttw_ct29",
+                                             "effects": ["rider_lean"]}).json()
+    assert v["effects"][0]["name"] == "rider_lean"    # an effect given by its name
+    r = client.put(f"{API}/vehicles/{v['id']}", json={"name": "put me", "parameters": {"steer_damping_Nms_per_rad": 8.0}})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["model"] == v["model"] and out["preset"] is None and out["effects"] == []   # replaced, not merged
+    assert out["parameters"]["steer_damping_Nms_per_rad"] == 8.0 and out["version"] == 2
+
+
+def test_vehicles_page_with_limit_and_offset(client):
+    for k in range(3):
+        assert client.post(f"{API}/vehicles", json={"name": f"v{k}", "preset": "ttw_ct15"}).status_code == 201
+    page = client.get(f"{API}/vehicles", params={"limit": 2, "offset": 1}).json()
+    assert [v["name"] for v in page["items"]] == ["v1", "v2"]
+    assert (page["total"], page["limit"], page["offset"]) == (3, 2, 1)
