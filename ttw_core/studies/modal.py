@@ -15,15 +15,22 @@ Two paths give them:
   eigenvector tracking, the model's own labels, critical speeds solved to 1e-11 m/s.
   About 10 ms per point for the equivalent model on 100 speeds.
 * :func:`batched_curves` - all points' state matrices stacked into one
-  ``(points * speeds, n, n)`` array and decomposed by one ``numpy.linalg.eig`` call; each
-  root is matched to a branch of a *reference* tracked sweep (the nominal vehicle) at the
-  same speed by the tracker's own score (eigenvector similarity minus eigenvalue distance
-  scaled by the largest root, a linear sum assignment where the greedy match is not a
-  permutation), so each root inherits that branch's label. Critical speeds are the sign
-  changes of ``sigma`` on the grid, refined by three regula-falsi steps on the root
+  ``(points * speeds, n, n)`` array and their eigenvalues found by one ``numpy.linalg.eigvals``
+  call; each root of a selected mode is matched to a branch of a *reference* tracked sweep
+  (the nominal vehicle) at the same speed, so it inherits that branch's label: by eigenvalue
+  distance where the nearest root is nearer than half the next one (structural zero roots
+  left out), otherwise by the tracker's own score (eigenvector similarity minus eigenvalue
+  distance scaled by the largest root, a linear sum assignment where the greedy match is not a
+  permutation) from ``numpy.linalg.eig`` of those matrices only. Critical speeds are the sign
+  changes of ``sigma`` on the grid, refined by regula-falsi (Illinois) steps on the root
   nearest the interpolated one. Valid while the points stay near the reference (an
   uncertainty study); ``tests/core/studies/test_modal.py`` checks it against the
-  tracked path on sampled sets.
+  tracked path on sampled sets: the same weave and wobble at every speed from 25 km/h.
+  Where a sample's weave pair has split into two real roots next to the capsize root (below
+  about 30 km/h for ttw_ct29), the per-speed match and a tracked sweep of that sample may give
+  the real roots different labels: measured on 300 samples of the declared uncertainties with
+  exact lag states, 10-120 km/h, 1.1 % (weave), 0.2 % (wobble) and 3.6 % (capsize) of the
+  (sample, speed) entries, all below 30 km/h.
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ import numpy as np
 import scipy.optimize
 
 from ..models.base import Model
-from ..stability import EigenSweep, eigen_sweep
+from ..stability import ZERO_EIGENVALUE_RTOL, EigenSweep, eigen_sweep
 
 #: Regula-falsi (Illinois) steps refining a batched critical speed inside its grid bracket.
 REFINE_STEPS = 6
@@ -128,34 +135,59 @@ def tracked_curves(models: Sequence[Model | None], speeds_mps: np.ndarray, label
     return ModeCurves(labels, v, arr[0], arr[1], arr[2], tuple(crossings))
 
 
-def _unit_columns(vecs: np.ndarray) -> np.ndarray:
-    norms = np.linalg.norm(vecs, axis=-2, keepdims=True)
-    return vecs / np.where(norms > 0, norms, 1.0)
+#: A root is matched by its eigenvalue alone when it is nearer the reference branch than every other
+#: root by this factor; otherwise (close roots, a pair splitting, a root near the structural zeros)
+#: eigenvectors decide.
+VALUE_MATCH_RATIO = 0.5
 
 
 def match_to_reference(lam: np.ndarray, vecs: np.ndarray, ref_lam: np.ndarray, ref_vecs: np.ndarray) -> np.ndarray:
-    """Reorder roots so that column j continues reference branch j.
+    """Reorder roots so that column j continues reference branch j, by eigenvectors and eigenvalues.
 
     Parameters
     ----------
-    lam : (N, s, n) roots; vecs : (N, s, n, n) unit eigenvectors (columns).
-    ref_lam : (s, n) reference branches; ref_vecs : (s, n, n) their unit eigenvectors.
+    lam : (K, n) roots; vecs : (K, n, n) unit eigenvectors (columns).
+    ref_lam : (K, n) reference branches at the same speeds; ref_vecs : (K, n, n) their unit eigenvectors.
 
     Returns
     -------
-    (N, s, n) roots, column j matched to reference branch j by the score
+    (K, n) roots, column j matched to reference branch j by the tracker's score
     ``|u_ref^H w| - |lambda_ref - lambda| / max|lambda_ref|`` (maximised jointly).
     """
-    sim = np.abs(np.einsum("sij,Nsik->Nsjk", np.conj(ref_vecs), vecs))
-    scale = np.maximum(np.max(np.abs(ref_lam), axis=1), 1e-12)[None, :, None, None]
-    score = sim - np.abs(ref_lam[None, :, :, None] - lam[:, :, None, :]) / scale
-    greedy = np.argmax(score, axis=3)                                        # (N, s, n): ref j -> root
+    ref_h = np.conj(np.swapaxes(ref_vecs, 1, 2))                             # (K, n, n): u_ref^H rows
+    sim = np.abs(np.matmul(ref_h, vecs))
+    scale = np.maximum(np.max(np.abs(ref_lam), axis=1), 1e-12)[:, None, None]
+    score = sim - np.abs(ref_lam[:, :, None] - lam[:, None, :]) / scale
+    greedy = np.argmax(score, axis=2)                                        # (K, n): ref j -> root
     n = lam.shape[-1]
-    ok = np.all(np.sort(greedy, axis=2) == np.arange(n), axis=2)
-    for a, b in zip(*np.nonzero(~ok)):
-        rows, cols = scipy.optimize.linear_sum_assignment(-score[a, b])
-        greedy[a, b, rows] = cols
-    return np.take_along_axis(lam, greedy, axis=2)
+    ok = np.all(np.sort(greedy, axis=1) == np.arange(n), axis=1)
+    for a in np.flatnonzero(~ok):
+        rows, cols = scipy.optimize.linear_sum_assignment(-score[a])
+        greedy[a, rows] = cols
+    return np.take_along_axis(lam, greedy, axis=1)
+
+
+def match_by_value(lam: np.ndarray, ref_lam: np.ndarray, columns: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Match the reference branches ``columns`` to roots by eigenvalue distance alone.
+
+    ``lam`` (N, s, n), ``ref_lam`` (s, n). Returns the matched roots (N, s, len(columns)) and a
+    mask (N, s) of the (point, speed) pairs where that is ambiguous: a root not nearer than
+    :data:`VALUE_MATCH_RATIO` times the next one, or two branches taking the same root.
+    """
+    cols = list(columns)
+    d = np.abs(ref_lam[None, :, cols, None] - lam[:, :, None, :])             # (N, s, c, n)
+    # the structural zero roots (free lateral position and heading) are no selected mode's root
+    mag = np.abs(lam)
+    zero = mag <= ZERO_EIGENVALUE_RTOL * np.maximum(np.max(mag, axis=2, keepdims=True), 1.0)
+    d = np.where(zero[:, :, None, :], np.inf, d)
+    order = np.argsort(d, axis=3)
+    best, second = order[..., 0], order[..., 1]
+    d1 = np.take_along_axis(d, best[..., None], axis=3)[..., 0]
+    d2 = np.take_along_axis(d, second[..., None], axis=3)[..., 0]
+    ambiguous = np.any(d1 > VALUE_MATCH_RATIO * d2, axis=2)
+    srt = np.sort(best, axis=2)
+    ambiguous |= np.any(srt[..., 1:] == srt[..., :-1], axis=2)
+    return np.take_along_axis(lam, best, axis=2), ambiguous
 
 
 def _state_stack(models: Sequence[Model], v: np.ndarray) -> np.ndarray:
@@ -187,9 +219,19 @@ def batched_curves(models: Sequence[Model | None], speeds_mps: np.ndarray, label
         if len(models[k].state_names) != n_states:
             raise ValueError(f"models[{k}]: {len(models[k].state_names)} states, the reference has {n_states}")
     A = _state_stack(vm, v)                                                  # (M, s, n, n)
-    lam, vecs = np.linalg.eig(A)
-    matched = match_to_reference(lam, _unit_columns(vecs), reference.eigenvalues, reference.eigenvectors)
+    lam = np.linalg.eigvals(A)
     branches = {m.label: m.branches for m in reference.modes}
+    wanted = sorted({j for lab in labels if lab in branches for j in branches[lab]})
+    matched = np.full(lam.shape, np.nan + 0j)
+    if wanted:
+        by_value, ambiguous = match_by_value(lam, reference.eigenvalues, wanted)
+        matched[:, :, wanted] = by_value
+        if ambiguous.any():
+            # eigenvectors only where the eigenvalues cannot tell the roots apart
+            rows, ks = np.nonzero(ambiguous)
+            lam_a, vec_a = np.linalg.eig(A[rows, ks])      # unit-norm columns (LAPACK geev), as the tracker uses
+            full = match_to_reference(lam_a, vec_a, reference.eigenvalues[ks], reference.eigenvectors[ks])
+            matched[rows, ks] = full
     for i, lab in enumerate(labels):
         if lab not in branches:
             continue

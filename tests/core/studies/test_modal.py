@@ -88,3 +88,22 @@ def test_stable_bands_edges_are_the_crossings():
     assert stable_bands(v, sig, cross, ("a", "b")) == ((1.3, 3.7),)
     assert stable_bands(v, sig[1:], (), ("b",)) == ((1.0, 3.5),)        # interpolated, starts at the grid end
     assert stable_bands(v, np.full((1, 5), np.nan), (), ("a",)) == ()   # an absent mode is not stable
+
+
+def test_eigenvalue_matching_agrees_with_eigenvector_matching(monkeypatch, ttw29):
+    """Roots matched by eigenvalue alone where that is unambiguous, by eigenvectors elsewhere, give
+    the same curves as eigenvectors everywhere (VALUE_MATCH_RATIO = 0 makes every match ambiguous),
+    down to 10 km/h with exact lag states, where the weave's pair splits next to the capsize root."""
+    from ttw_core.effects import EFFECTS
+    from ttw_core.studies import modal
+
+    model = ttw29.with_effects([EFFECTS["tyre_relaxation_lag"]()])
+    v = np.arange(10.0, 121.0, 2.0) / 3.6
+    models = _sampled_models(model, 24, seed=9, speeds=v)
+    ref = eigen_sweep(model, v, critical_speeds=False)
+    mixed = batched_curves(models, v, LABELS, ref)
+    monkeypatch.setattr(modal, "VALUE_MATCH_RATIO", 0.0)
+    vectors = batched_curves(models, v, LABELS, ref)
+    assert_allclose(mixed.real_part_per_s, vectors.real_part_per_s, rtol=0, atol=1e-12, equal_nan=True)
+    assert [[(c.label, c.direction) for c in k] for k in mixed.crossings] == \
+           [[(c.label, c.direction) for c in k] for k in vectors.crossings]
