@@ -195,19 +195,17 @@ def compute_mode_shapes(task: Task, ctx: TaskContext) -> ModeShapesResult:
 
 
 # -- request handlers ------------------------------------------------------------------
-# Each request is resolved once (on the event loop when it is inline and small, else in a
-# worker thread) into one task carrying the built model; the container answers it.
+# A request is resolved once into one task carrying its built model: on the event loop when it
+# is inline and small (a stored answer in the in-process cache never leaves the loop), else in a
+# worker thread with a short session; then the container answers it in a worker thread.
 
 #: Most parameter overrides resolved on the event loop (bigger requests resolve in a worker thread).
 LOOP_PARAMETER_KEYS = 64
 
 
-def _small(request: Any) -> bool:
-    return len(request.parameters or {}) <= LOOP_PARAMETER_KEYS and len(getattr(request, "effects", None) or ()) <= 8
-
-
-def _speed_count(speeds: Sequence[float] | SpeedRange) -> int | float:
-    return range_count(speeds) if isinstance(speeds, SpeedRange) else len(speeds)
+def _on_loop(request: Any) -> bool:
+    return (request.vehicle_id is None and len(request.parameters or {}) <= LOOP_PARAMETER_KEYS
+            and len(getattr(request, "effects", None) or ()) <= 8)
 
 
 def _sweep_task(session: Session | None, services: Services, kind: str, request: SweepRequest) -> Task:
@@ -215,50 +213,47 @@ def _sweep_task(session: Session | None, services: Services, kind: str, request:
     return resolve_spec(session, request).task(kind, {"speeds_kmh": speeds})
 
 
-def _execute_sweep(session: Session, services: Services, task: Task, background: bool) -> Outcome:
+def _run_sweep(services: Services, task: Task, background: bool) -> Outcome:
     speeds = task.inputs["speeds_kmh"]
-    return services.execute(session, task, background=background, size=len(speeds),
+    return services.execute(None, task, background=background, size=len(speeds),
                             precheck=lambda: check_speeds(task.built, speeds), cost_s=SWEEP_S_PER_SPEED * len(speeds))
+
+
+def _sweep_of_stored_vehicle(services: Services, kind: str, request: SweepRequest, background: bool) -> Outcome:
+    with services.db.session() as session:
+        task = _sweep_task(session, services, kind, request)
+    return _run_sweep(services, task, background)
+
+
+async def sweep(services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
+    """Root locus / decay rate."""
+    speeds = request.speeds_kmh
+    count = range_count(speeds) if isinstance(speeds, SpeedRange) else len(speeds)
+    if not (_on_loop(request) and count <= services.settings.sync_speeds_limit):
+        return await run_in_threadpool(_sweep_of_stored_vehicle, services, kind, request, background)
+    task = _sweep_task(None, services, kind, request)
+    return services.peek(task) or await run_in_threadpool(_run_sweep, services, task, background)
 
 
 def _mode_shapes_task(session: Session | None, request: ModeShapesRequest) -> Task:
     return resolve_spec(session, request).task("mode-shapes", {"speed_kmh": float(request.speed_kmh)})
 
 
-def _execute_mode_shapes(session: Session, services: Services, task: Task, background: bool) -> Outcome:
+def _run_mode_shapes(services: Services, task: Task, background: bool) -> Outcome:
     speed = task.inputs["speed_kmh"]
-    return services.execute(session, task, background=background,
+    return services.execute(None, task, background=background,
                             precheck=lambda: check_speeds(task.built, [speed], ("body", "speed_kmh"), single=True),
                             cost_s=0.05)
 
 
-async def _answer(services: Services, request: Any, make_task, execute, background: bool, inline_ok: bool) -> Outcome:
-    """Resolve once: on the loop for a small inline request (a stored answer in the in-process
-    cache never leaves it), else in a worker thread with a session; then run in a worker thread."""
-    if inline_ok and request.vehicle_id is None and _small(request):
-        task = make_task(None)   # inline: no session needed
-        hit = services.peek(task)
-        if hit is not None:
-            return hit
-
-        def run_task() -> Outcome:
-            with services.db.session() as session:
-                return execute(session, services, task, background)
-        return await run_in_threadpool(run_task)
-
-    def run() -> Outcome:
-        with services.db.session() as session:
-            return execute(session, services, make_task(session), background)
-    return await run_in_threadpool(run)
-
-
-async def sweep(services: Services, kind: str, request: SweepRequest, *, background: bool) -> Outcome:
-    """Root locus / decay rate."""
-    return await _answer(services, request, lambda session: _sweep_task(session, services, kind, request),
-                         _execute_sweep, background,
-                         _speed_count(request.speeds_kmh) <= services.settings.sync_speeds_limit)
+def _mode_shapes_of_stored_vehicle(services: Services, request: ModeShapesRequest, background: bool) -> Outcome:
+    with services.db.session() as session:
+        task = _mode_shapes_task(session, request)
+    return _run_mode_shapes(services, task, background)
 
 
 async def mode_shapes(services: Services, request: ModeShapesRequest, *, background: bool) -> Outcome:
-    return await _answer(services, request, lambda session: _mode_shapes_task(session, request),
-                         _execute_mode_shapes, background, True)
+    if not _on_loop(request):
+        return await run_in_threadpool(_mode_shapes_of_stored_vehicle, services, request, background)
+    task = _mode_shapes_task(None, request)
+    return services.peek(task) or await run_in_threadpool(_run_mode_shapes, services, task, background)

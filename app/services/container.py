@@ -34,15 +34,16 @@ class Services:
         body = self.store.peek(self.store.key(task))
         return None if body is None else Outcome(body=body)
 
-    def execute(self, session: Session, task: Task, *, background: bool = False, size: float = 0.0,
+    def execute(self, session: Session | None, task: Task, *, background: bool = False, size: float = 0.0,
                 precheck: Callable[[], None] | None = None, cost_s: float = float("inf")) -> Outcome:
-        """Stored result if any; else run now, or as a job (:func:`runs_in_background` decides).
+        """Stored result if any; else run now, or as a job (:func:`.tasks.runs_in_background` decides).
 
-        ``size`` is the request's size in the unit of :data:`SYNC_LIMITS`; ``precheck`` runs
+        ``size`` is the request's size in the unit of :data:`.tasks.SYNC_LIMITS`; ``precheck`` runs
         before a job is accepted, so that a request that would fail answers its 422 at once
         rather than as a failed job; ``cost_s`` is the estimated run time [s] (it picks the job
-        queue). The session is closed before a synchronous computation: no connection is held
-        while computing (the computation opens its own short sessions to read and write).
+        queue). ``session``, the request's if it has one (else a short one is opened to submit a
+        job), is closed before a synchronous computation: no connection is held while computing
+        (the computation opens its own short sessions to read and write).
         """
         key = self.store.key(task)
         body = self.store.lookup(key)
@@ -51,8 +52,12 @@ class Services:
         if runs_in_background(self.settings, task.kind, size, background):
             if precheck is not None:
                 precheck()
+            if session is None:
+                with self.db.session() as own:
+                    return Outcome(job=self.jobs.submit(own, task, cost_s=cost_s))
             return Outcome(job=self.jobs.submit(session, task, cost_s=cost_s))
-        session.close()
+        if session is not None:
+            session.close()
         with self.computing():
             body = self.store.lookup(key)   # computed by a concurrent identical request meanwhile
             if body is not None:

@@ -121,14 +121,10 @@ def resolve_parameters(model: str | None, preset: str | None, overrides: dict[st
                        *, loc: Sequence[str | int] = ("body",)) -> Resolved:
     """Validate a model/preset/overrides triple (422 naming the field otherwise).
 
-    Memoised on the canonical JSON of the overrides (parameter sets are immutable), so the
-    repeated requests a cache serves do not re-validate the same set.
-    """
-    try:
-        memo_key = canonical_json(overrides or {})
-    except (TypeError, ValueError):
-        return _resolve(model, preset, overrides, tuple(loc))
-    return _resolve_memo(model, preset, memo_key, tuple(loc))
+    Memoised on the sorted JSON of the overrides (parameter sets are immutable), so the repeated
+    requests a cache serves do not re-validate the same set; a NaN is kept in that key, so that
+    the validation names its field."""
+    return _resolve_memo(model, preset, json.dumps(overrides or {}, sort_keys=True, separators=(",", ":")), tuple(loc))
 
 
 @lru_cache(maxsize=512)

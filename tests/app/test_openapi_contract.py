@@ -46,3 +46,113 @@ schema = schemathesis.pytest.from_fixture("api_schema")
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 def test_api_conforms_to_its_schema(case):
     case.call_and_validate(headers=AUTH, checks=CHECKS)
+
+
+# -- the API's conventions, read off the OpenAPI document (README "API conventions") ---------------
+
+@pytest.fixture(scope="module")
+def spec():
+    return create_app().openapi()
+
+
+def _resolve(spec, schema):
+    while "$ref" in schema:
+        schema = spec["components"]["schemas"][schema["$ref"].rsplit("/", 1)[1]]
+    return schema
+
+
+def _operations(spec):
+    for path, ops in spec["paths"].items():
+        for method, op in ops.items():
+            yield path, method, op
+
+
+def _json_2xx(spec, op):
+    for code, r in op["responses"].items():
+        schema = r.get("content", {}).get("application/json", {}).get("schema")
+        if code.startswith("2") and schema is not None:
+            yield code, _resolve(spec, schema)
+
+
+def test_every_collection_is_one_envelope_with_paging(spec):
+    """No bare arrays: a list is {items, total, limit, offset}, and its route takes limit and offset."""
+    pages = 0
+    for path, method, op in _operations(spec):
+        for code, schema in _json_2xx(spec, op):
+            assert schema.get("type") != "array", (method, path, "answers a bare array")
+            props = schema.get("properties", {})
+            if "items" in props and props["items"].get("type") == "array":
+                pages += 1
+                assert {"items", "total", "limit", "offset"} <= set(schema.get("required", [])), (method, path)
+                query = {p["name"] for p in op.get("parameters", []) if p["in"] == "query"}
+                assert {"limit", "offset"} <= query, (method, path)
+    assert pages >= 9   # vehicles, logs, jobs, models, presets, effects, studies, versions, comparisons
+
+
+def test_one_id_kind_per_resource_family(spec):
+    """Stored records: integers >= 1; jobs: 32 hex digits; content-addressed results: 64 hex digits."""
+    seen = set()
+    for path, method, op in _operations(spec):
+        for p in op.get("parameters", []):
+            if p["in"] != "path" or not p["name"].endswith("_id"):
+                continue
+            s = p["schema"]
+            if s["type"] == "integer":
+                assert s["minimum"] == 1, (path, p["name"])
+                kind = "integer"
+            else:
+                assert s.get("pattern") in (r"^[0-9a-f]{32}$", r"^[0-9a-f]{64}$"), (path, p["name"], s)
+                kind = s["pattern"]
+            family = p["name"]
+            assert (family, kind) in seen or not any(f == family for f, _ in seen), (path, family, "two id kinds")
+            seen.add((family, kind))
+    assert ("job_id", r"^[0-9a-f]{32}$") in seen and ("diagnosis_id", r"^[0-9a-f]{64}$") in seen
+    assert ("vehicle_id", "integer") in seen and ("log_id", "integer") in seen
+
+
+def _numeric(schema) -> bool:
+    """A number, a list of numbers, or either or null."""
+    options = schema.get("anyOf", [schema])
+    return any(o.get("type") in ("number", "integer") or (o.get("type") == "array" and _numeric(o.get("items", {})))
+               for o in options)
+
+
+def _property_names(spec):
+    for name, schema in spec["components"]["schemas"].items():
+        for prop, sub in schema.get("properties", {}).items():
+            yield name, prop, sub
+    for path, method, op in _operations(spec):
+        for p in op.get("parameters", []):
+            yield f"{method} {path}", p["name"], p.get("schema", {})
+
+
+def test_names_carry_units_one_way(spec):
+    """Speeds in km/h at the edge, one spelling of castor, torques in _nm, a version is `version`."""
+    for where, prop, schema in _property_names(spec):
+        low = prop.lower()
+        assert "caster" not in low, (where, prop)
+        assert not low.endswith(("_mps", "_m_per_s")), (where, prop, "speeds are km/h at the edge")
+        if "speed" in low and _numeric(schema):
+            assert "kmh" in low, (where, prop, "a speed without km/h in its name")
+        if prop.endswith(("_Nm", "_NM")):
+            raise AssertionError((where, prop, "torques are _nm in the HTTP schemas"))
+        assert prop != "number", (where, prop, "a version is `version`")
+
+
+def test_every_operation_documents_its_errors(spec):
+    """Each operation with a body or path parameters documents 422 with the error items."""
+    for path, method, op in _operations(spec):
+        if op.get("requestBody") or any(p["in"] == "path" for p in op.get("parameters", [])):
+            assert "422" in op["responses"], (method, path)
+
+
+def test_background_routes_document_the_job_answer(spec):
+    """A route that takes ?background=true documents the 202 with a job; the job's result is the 200's schema."""
+    n = 0
+    for path, method, op in _operations(spec):
+        if any(p["name"] == "background" for p in op.get("parameters", [])):
+            n += 1
+            accepted = op["responses"].get("202", {}).get("content", {}).get("application/json", {}).get("schema", {})
+            assert accepted.get("$ref", "").endswith("/JobAccepted"), (method, path)
+            assert any(code == "200" for code, _ in _json_2xx(spec, op)), (method, path)
+    assert n >= 5   # root locus, decay rate, mode shapes, steer impulse, fit

@@ -13,6 +13,9 @@ from ..deps import PageDep, ServicesDep, SessionDep, WriteAccess
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
+#: A job id: 32 lowercase hex digits (a random UUID).
+JobId = Annotated[str, Path(min_length=32, max_length=32, pattern=r"^[0-9a-f]{32}$", description="32 hex digits")]
+
 
 def _job_out(job, body: str | None = None) -> JobOut:
     """The job; with ``body`` (the stored result, :func:`app.services.outcomes.stored_body`) its result."""
@@ -30,7 +33,7 @@ def list_jobs(session: SessionDep, services: ServicesDep, page: PageDep,
 
 @router.get("/{job_id}", response_model=JobOut, summary="A job: state, progress 0-1, result when succeeded",
             responses=responses(404))
-def get_job(job_id: Annotated[str, Path(max_length=64)], session: SessionDep, services: ServicesDep):
+def get_job(job_id: JobId, session: SessionDep, services: ServicesDep):
     job, body = services.jobs.get(session, job_id)
     return _job_out(job, body)
 
@@ -38,7 +41,7 @@ def get_job(job_id: Annotated[str, Path(max_length=64)], session: SessionDep, se
 @router.delete("/{job_id}", response_model=JobOut, dependencies=[WriteAccess],
                summary="Cancel a queued or running job (409 when it has finished)",
                responses=responses(401, 404, 409))
-def cancel_job(job_id: Annotated[str, Path(max_length=64)], session: SessionDep, services: ServicesDep):
+def cancel_job(job_id: JobId, session: SessionDep, services: ServicesDep):
     """The job, now ``cancelled``: a queued job never starts; a running one stops at its next progress
     report. Jobs are shared by identical requests, so this cancels it for every client waiting on it."""
     return _job_out(services.jobs.cancel(session, job_id))

@@ -21,7 +21,8 @@ from ..outcome import outcome_response
 router = APIRouter(tags=["validation"])
 
 VehicleId = Annotated[int, Path(ge=1, le=MAX_ID)]
-DiagnosisId = Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[0-9a-f]+$")]
+#: A diagnosis id: the 64-hex content hash of its task (the same request is the same diagnosis).
+DiagnosisId = Annotated[str, Path(min_length=64, max_length=64, pattern=r"^[0-9a-f]{64}$", description="64 hex digits")]
 StudyName = Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_]+$")]
 
 

@@ -77,8 +77,9 @@ def test_comparison_errors(client):
     assert_422_at(client.post(f"{API}/comparisons", json={"vehicle_id": vid, "log_ids": [999]}), "body", "log_ids")
     assert client.post(f"{API}/comparisons", json={"vehicle_id": 12345}).status_code == 404
     assert client.post(f"{API}/diagnoses", json={"vehicle_id": 12345}).status_code == 404
-    assert client.get(f"{API}/diagnoses/abcdef").status_code == 404
-    assert client.post(f"{API}/diagnoses/abcdef/accept", json={"candidate": "x"}).status_code == 404
+    assert client.get(f"{API}/diagnoses/{'ab' * 32}").status_code == 404
+    assert client.get(f"{API}/diagnoses/abcdef").status_code == 422   # not a diagnosis id (64 hex digits)
+    assert client.post(f"{API}/diagnoses/{'ab' * 32}/accept", json={"candidate": "x"}).status_code == 404
     assert client.get(f"{API}/vehicles/12345/history").status_code == 404
 
 
