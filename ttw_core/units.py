@@ -16,13 +16,3 @@ def kmh_to_mps(speed_kmh):
 def mps_to_kmh(speed_mps):
     """m/s -> km/h (scalars or arrays)."""
     return np.asarray(speed_mps, dtype=float) * KMH_PER_MPS if np.ndim(speed_mps) else float(speed_mps) * KMH_PER_MPS
-
-
-def deg_to_rad(angle_deg):
-    """degrees -> radians."""
-    return np.deg2rad(angle_deg)
-
-
-def rad_to_deg(angle_rad):
-    """radians -> degrees."""
-    return np.rad2deg(angle_rad)

@@ -15,11 +15,13 @@ from sqlalchemy import delete as sa_delete
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from ttw_core import fitting
+from ttw_core.io import LogFormatError, TrackLog, detect_impulse, free_decay_window, log_format, read_log
+from ttw_core.units import mps_to_kmh
+
 from ..db.models import TrackLog as TrackLogRow
 from ..db.models import Vehicle
 from ..schemas.logs import FitOut, FitRequest, LogOut, LogSummary
-from ttw_core.units import mps_to_kmh
-
 from .errors import Conflict, InvalidRequest, NotFound, PayloadTooLarge
 from .tasks import Task, TaskContext
 
@@ -49,29 +51,17 @@ def _log_error(exc: Exception) -> InvalidRequest:
     return InvalidRequest.at(["body", "file"], msg, "log_format")
 
 
-def _format_of(filename: str | None, data: bytes) -> str:
-    suffix = PurePath(filename or "").suffix.lower()
-    if suffix == ".mat":
-        return "mat"
-    if suffix in (".csv", ".txt", ".tsv"):
-        return "csv"
-    return "mat" if data[:6] == b"MATLAB" else "csv"
-
-
 def parse_log(data: bytes, *, fmt: str, speed_kmh: float | None, castor_trail_mm: float | None,
               name: str | None, max_bytes: int, extra_columns: str = "raise", limits: dict[str, int] | None = None):
     """The core's TrackLog from bytes (422 naming the field, row or column otherwise).
 
     ``limits``: ``max_columns``, ``max_samples`` and (for .mat) ``max_inflated_bytes``, from
     :func:`parse_limits`."""
-    from ttw_core.io import LogFormatError, read_csv, read_mat
-
     kwargs = dict(limits or {})
     if fmt != "mat":
         kwargs.pop("max_inflated_bytes", None)
-    reader = read_mat if fmt == "mat" else read_csv
     try:
-        return reader(data, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=name,
+        return read_log(data, format=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=name,
                       max_bytes=max_bytes, extra_columns=extra_columns, **kwargs)
     except LogFormatError as exc:
         raise _log_error(exc) from None
@@ -94,8 +84,6 @@ def pack_arrays(log: Any) -> bytes:
 
 def unpack_log(row: TrackLogRow, blob: bytes):
     """The core's TrackLog from a stored .npz (no re-parse; the time checks run again, cheaply)."""
-    from ttw_core.io import TrackLog
-
     with np.load(io.BytesIO(blob), allow_pickle=False) as z:
         t = z["time_s"]
         channels = {k[len("channel__"):]: z[k] for k in z.files if k.startswith("channel__")}
@@ -105,8 +93,6 @@ def unpack_log(row: TrackLogRow, blob: bytes):
 
 
 def summarize(log: Any) -> LogSummary:
-    from ttw_core.io import detect_impulse, free_decay_window
-
     notes: list[str] = []
     impulse = window = None
     try:
@@ -161,7 +147,7 @@ def create_log(session: Session, services: Services, *, stream: BinaryIO, filena
     if vehicle_id is not None and session.get(Vehicle, vehicle_id) is None:
         raise NotFound("vehicle", vehicle_id)
     label = PurePath(filename).name[:255] if filename else None
-    fmt = _format_of(label, data)
+    fmt = log_format(label, data[:16])   # the core's: the suffix, else the first bytes
     session.close()   # no connection held while parsing
     with services.computing():
         log = parse_log(data, fmt=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=label,
@@ -283,8 +269,6 @@ def delete_log(session: Session, log_id: int, store=None) -> None:
 # -- the Eq. 9 fit ------------------------------------------------------------------------
 
 def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
-    from ttw_core.fitting import fit_log
-
     inp = task.inputs
     if ctx.db is None:
         raise RuntimeError("log-fit needs the database")
@@ -295,7 +279,6 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
     log = load_logs(ctx.db, [lid])[lid]
     if log.speed_kmh != inp["speed_kmh"] or log.castor_trail_mm != inp["castor_trail_mm"]:
         # another upload of the same bytes with other metadata: the task's own speed and trail count
-        from ttw_core.io import TrackLog
         log = TrackLog(log.time_s, dict(log.channels), inp["speed_kmh"] / 3.6,
                        None if inp["castor_trail_mm"] is None else inp["castor_trail_mm"] / 1000.0, "", log.name,
                        log.source_units)
@@ -307,7 +290,7 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
             raise InvalidRequest.at(["body", "channels"], f"unknown channel(s) {unknown}; the log has {sorted(log.channels)}")
     window = "auto" if opts["window"] is None else (opts["window"]["start_s"], opts["window"]["stop_s"])
     try:
-        fit = fit_log(log, channels=channels, n_modes=opts["n_modes"], n_real=opts["n_real"], baseline=opts["baseline"],
+        fit = fitting.fit_log(log, channels=channels, n_modes=opts["n_modes"], n_real=opts["n_real"], baseline=opts["baseline"],
                       window=window)
     except (ValueError, ArithmeticError) as exc:
         field = getattr(exc, "field", None)

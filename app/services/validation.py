@@ -32,7 +32,7 @@ from ..schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, Compa
                                   DiagnosisRequest, HistoryEntry, HistoryOut, StudyInfo, StudyLoadOut,
                                   StudyLoadRequest, VersionIn, VersionOut)
 from .errors import Conflict, InvalidRequest, NotFound, pydantic_errors
-from .logs import edge_kmh, load_logs, pack_arrays, parse_limits, summarize
+from .logs import edge_kmh, load_logs, pack_arrays, summarize
 from .parameters import build_with_effects, plausibility_warnings, validate_effects
 from .tasks import Task, TaskContext, package_version, runs_in_background
 
@@ -159,7 +159,7 @@ def run_comparison(services: Services, request: ComparisonRequest) -> Comparison
     return _write_comparison(services.db, request.vehicle_id, version.number, log_ids, request.calibrate, cmp_)
 
 
-#: Run-time estimate of a comparison per sample [s] (issue 12: 59 s for 35 logs of about 6,000 samples).
+#: Run-time estimate of a comparison per sample [s] (measured: 59 s for 35 logs of about 6,000 samples).
 COMPARISON_S_PER_SAMPLE = 3e-4
 
 
@@ -385,11 +385,14 @@ def _accept(services: Services, diagnosis_id: str, request: AcceptRequest) -> Ac
 # -- versions and history -----------------------------------------------------------------------
 
 def _validated_version(model: str, params: dict[str, Any], effects: Sequence[dict[str, Any]], number: int, *,
-                       loc: Sequence[str | int]) -> VersionData:
-    """The validated parameter set and effects of a new version (422 naming the field otherwise)."""
+                       loc: Sequence[str | int], overrides: dict[str, Any] | None = None) -> VersionData:
+    """The validated parameter set (``params`` with ``overrides`` merged, nested sets key by key) and
+    effects of a new version (422 naming the field otherwise)."""
     cls = get_model_class(model)
     try:
         validated = cls.parameter_class.model_validate(params)
+        if overrides:
+            validated = validated.with_overrides(overrides)
     except ValidationError as exc:
         raise InvalidRequest(pydantic_errors(exc, [*loc, "parameters"])) from None
     effs = validate_effects(model, effects, [*loc, "effects"])
@@ -426,8 +429,6 @@ def _commit(session: Session, vehicle_id: int, expected: int) -> None:
 
 def create_version(services: Services, vehicle_id: int, data: VersionIn) -> VersionOut:
     """Add version n+1 (read, validate, compare with the latest log set with no session open, write)."""
-    from ttw_core.params.base import _deep_merge
-
     with services.db.session() as session:
         vehicle = _vehicle(session, vehicle_id)
         current, model_name = vehicle.version, vehicle.model
@@ -439,8 +440,7 @@ def create_version(services: Services, vehicle_id: int, data: VersionIn) -> Vers
         log_ids = []
         if latest:
             log_ids = list(session.execute(select(TrackLogRow.id).where(TrackLogRow.id.in_(list(latest)))).scalars())
-    _deep_merge(params, dict(data.parameters))
-    new = _validated_version(model_name, params, effects, current + 1, loc=["body"])
+    new = _validated_version(model_name, params, effects, current + 1, loc=["body"], overrides=dict(data.parameters))
     cmp_ = None
     if log_ids:
         # Keep the error history complete: compare the new version with the latest log set compared.

@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Path, Request, Response, status
-from fastapi.concurrency import run_in_threadpool
 
 from ...schemas.common import MAX_ID, responses
 from ...schemas.effects import EffectPage, effect_catalogue

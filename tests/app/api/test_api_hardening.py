@@ -1,4 +1,4 @@
-"""Issue 12's holes, in process: MAT bombs never stored, parsed samples stored once and streamed,
+"""Hardening, in process: MAT bombs never stored, parsed samples stored once and streamed,
 read tokens, nested bodies, capped error lists, the NUL byte in a static path, ids never reused,
 cache rows deleted with their sources, plausibility warnings on vehicles."""
 
@@ -181,7 +181,7 @@ def _load_and_diagnose(client, name: str = "control") -> tuple[int, dict]:
 
 
 def test_a_diagnosis_after_delete_and_reload_is_made_again_and_can_be_accepted(client):
-    """Issue 12, 5: the cached diagnosis of a deleted study used to answer for the reloaded one."""
+    """The cached diagnosis of a deleted study used to answer for the reloaded one."""
     vid, diag = _load_and_diagnose(client)
     again = client.post(f"{API}/diagnoses", json={"vehicle_id": vid, "effects": [],
                                                    "recalibrate": ["steer_damping_Nms_per_rad"]})
