@@ -140,3 +140,16 @@ def test_fit_of_a_long_log_becomes_a_job(make_client, synthetic_log_csv):
     assert r.status_code == 202, r.text
     job = wait_for_job(client, r.json()["status_url"])
     assert job["state"] == "succeeded" and len(job["result"]["modes"]) == 2
+
+
+def test_stored_speeds_carry_no_float_noise(client, synthetic_log_csv):
+    """30 km/h goes in as 30 / 3.6 m/s; it must come out as 30.0, not 30.000000000000004."""
+    assert 30 / 3.6 * 3.6 != 30.0   # the noise this guards against
+    body = synthetic_log_csv.replace(b"# speed_kmh: 77.0\n", b"")
+    r = _upload(client, body, speed_kmh=30, castor_trail_mm=29)
+    assert r.status_code == 201, r.text
+    out = r.json()
+    assert out["speed_kmh"] == 30.0 and out["summary"]["speed_kmh"] == 30.0
+    assert out["castor_trail_mm"] == 29.0
+    fit = client.post(f"{LOGS}/{out['id']}/fit", json={"n_modes": 2}).json()
+    assert fit["speed_kmh"] == 30.0 and "speed_mps" not in fit and fit["castor_trail_mm"] == 29.0
