@@ -197,7 +197,10 @@ def check_labels(model: Model, speeds_mps: np.ndarray, labels: Sequence[str]) ->
 
     if not labels:
         raise ValueError("modes: select at least one mode")
-    known = eigen_sweep(model, speeds_mps, critical_speeds=False).labels
+    # labels do not depend on the grid asked for (ttw_core.stability labels on the model's own
+    # reference speeds), so a few speeds of the band decide them
+    v = np.asarray(speeds_mps, float)
+    known = eigen_sweep(model, np.linspace(v[0], v[-1], min(v.size, 8)), critical_speeds=False).labels
     for i, lab in enumerate(labels):
         if lab not in known:
             raise ValueError(f"modes[{i}]: no mode {lab!r} in this model; its modes are {list(known)}")

@@ -44,8 +44,10 @@ import scipy.optimize
 from ..models.base import Model
 from ..stability import ZERO_EIGENVALUE_RTOL, EigenSweep, eigen_sweep
 
-#: Regula-falsi (Illinois) steps refining a batched critical speed inside its grid bracket.
-REFINE_STEPS = 6
+#: Most regula-falsi (Illinois) steps refining a batched critical speed inside its grid bracket,
+#: and the change of the estimate between two steps [m/s] at which they stop.
+REFINE_STEPS = 8
+REFINE_TOL_MPS = 1e-7
 
 
 @dataclass(frozen=True)
@@ -265,6 +267,7 @@ def _batched_crossings(model: Model, v: np.ndarray, labels: Sequence[str], sig: 
     ra = np.array([f[2].real for f in found]); rb = np.array([f[3].real for f in found])
     za, zb = np.array([f[2] for f in found]), np.array([f[3] for f in found])
     side = np.zeros(len(found), int)
+    prev = None
     for _ in range(REFINE_STEPS):
         vm = (va * rb - vb * ra) / (rb - ra)
         vm = np.clip(vm, np.minimum(va, vb), np.maximum(va, vb))
@@ -283,6 +286,9 @@ def _batched_crossings(model: Model, v: np.ndarray, labels: Sequence[str], sig: 
         ra = np.where(~left & (side == -1), ra / 2, ra)
         rb = np.where(left & (side == 1), rb / 2, rb)
         side = np.where(left, 1, -1)
+        if prev is not None and np.all(np.abs(vm - prev) <= REFINE_TOL_MPS):
+            break
+        prev = vm
     vc = (va * rb - vb * ra) / (rb - ra)
     out = [Crossing(f[0], float(c), "destabilising" if f[4] else "stabilising") for f, c in zip(found, vc)]
     return tuple(sorted(out, key=lambda c: c.speed_mps))
