@@ -3,8 +3,6 @@
 // * call(method, path, {json, form, query, progress}) -> parsed body; throws ApiError on >= 400.
 //   A 202 (background job) is followed: /jobs/{id} is polled, `progress(fraction, state)` is called,
 //   and the job's result is returned (or its error thrown as the ApiError the synchronous call would give).
-// * capabilities() reads /openapi.json once: which endpoints this server has (the validation loop
-//   lands later; views ask `has("post", "/diagnoses")` and explain what is missing).
 // * A bearer token (TTW_API_TOKEN on the server) is asked for on the first 401 and kept for the tab;
 //   it goes with every request (reads need it too when the server has TTW_API_TOKEN_READS=true).
 
@@ -120,30 +118,3 @@ export async function call(method, path, opts = {}) {
 
 export const get = (path, query) => call("GET", path, { query });
 export const post = (path, json, opts = {}) => call("POST", path, { ...opts, json });
-
-let caps = null;
-const norm = (p) => p.replace(/\{[^}]+\}/g, "{}");
-
-/** The set of "METHOD /api/v1/path" this server documents (path parameters as {}). */
-export async function capabilities() {
-  if (!caps) {
-    caps = (async () => {
-      try {
-        const r = await raw("GET", "/openapi.json");
-        const out = new Set();
-        for (const [p, ops] of Object.entries((r.data && r.data.paths) || {})) {
-          for (const m of Object.keys(ops)) out.add(`${m.toUpperCase()} ${norm(p)}`);
-        }
-        return out;
-      } catch (err) {
-        return new Set();
-      }
-    })();
-  }
-  return caps;
-}
-
-/** Does the server have `method path` (path relative to /api/v1, e.g. "/diagnoses/{id}/accept")? */
-export async function has(method, path) {
-  return (await capabilities()).has(`${method.toUpperCase()} ${norm(API + path)}`);
-}

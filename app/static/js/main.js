@@ -9,8 +9,10 @@ import decayRate from "./views/decay.js";
 import timeHistories from "./views/timehistory.js";
 import logs from "./views/logs.js";
 import validation from "./views/validation.js";
+import modeShapes from "./views/modeshapes.js";
+import parameterStudies from "./views/studies.js";
 
-const VIEWS = [vehicle, rootLocus, decayRate, timeHistories, logs, validation];
+const VIEWS = [vehicle, rootLocus, decayRate, modeShapes, timeHistories, logs, validation, parameterStudies];
 const DEFAULT_VIEW = "root-locus";
 const picker = $("#vehicle-select");
 
@@ -45,7 +47,7 @@ async function health() {
     const h = await get("/health");
     node.className = `health ${h.status === "ok" ? "ok" : "bad"}`;
     node.textContent = `ttw ${h.version} · db ${h.database}`;
-    node.title = `API ${h.api_version}, ttw ${h.version}, database ${h.database}; features: ${Object.entries(h.features || {}).filter(([, v]) => v).map(([k]) => k).join(", ")}`;
+    node.title = `API ${h.api_version}, ttw ${h.version}, database ${h.database}`;
   } catch (err) {
     node.className = "health bad";
     node.textContent = `API unreachable (${err.message})`;
@@ -91,8 +93,19 @@ async function start() {
   document.body.dataset.ready = "1";
 }
 
+/** Another vehicle: the error messages and field errors of the previous one leave the screen. */
+function clearStaleErrors() {
+  for (const box of $$(".msg.error, .msg.warn")) {
+    if (!box.id || box.id === "vehicle-warnings") continue;  // server notices; the new vehicle's own warnings
+    message(box, "");
+  }
+  for (const e of $$(".field-error")) e.remove();
+  for (const e of $$(".invalid")) e.classList.remove("invalid");
+}
+
 // A newly selected vehicle: the visible view recomputes (each view skips work that is up to date).
 bus.addEventListener("vehicle", (e) => {
+  if (e.detail.reason === "select") clearStaleErrors();
   if (active && e.detail.reason === "select") Promise.resolve(active.show()).catch((err) => message($("#global-msg"), "error", String(err)));
 });
 

@@ -20,6 +20,36 @@ export function modeColour(label) {
   return assigned.get(label);
 }
 
+/** Coordinates in words (Amati 2011 notation; the multibody model's bodies too). */
+const COORDINATE_NAMES = {
+  y: "lateral", psi: "yaw", phi: "roll", delta: "steer", z: "bounce", theta: "pitch", tilt_lever: "tilting lever",
+  front_twist: "front-frame twist", front_lateral: "front-frame lateral", front_left_z: "front left wheel vertical",
+  front_right_z: "front right wheel vertical", rear_z: "rear wheel vertical",
+};
+const MODE_NAMES = {
+  weave: "weave", wobble: "wobble", capsize: "capsize", castor: "castor (real steer mode)",
+  front_vertical_antiphase: "front wheels vertical, antiphase", front_vertical_inphase: "front wheels vertical, in phase",
+  rear_vertical: "rear vertical", front_lateral: "front-frame lateral", front_torsion: "front-frame torsion",
+  rear_wobble: "rear wobble",
+};
+
+/** The human name of a mode label, lower case as in running text (the API keeps the identifier):
+ *  "y_mode" -> "lateral (y) real mode", "neutral_psi" -> "neutral: yaw (psi)",
+ *  "phi_oscillation_2" -> "roll (phi) oscillation 2". */
+export function modeName(label) {
+  if (!label) return "–";
+  const m = /^(.*?)(?:_(\d+))?$/.exec(label);
+  const base = m[1];
+  const n = m[2] ? ` ${m[2]}` : "";
+  if (MODE_NAMES[base]) return MODE_NAMES[base] + n;
+  const word = (c) => (COORDINATE_NAMES[c] ? `${COORDINATE_NAMES[c]} (${c})` : c.replace(/_/g, " "));
+  let r;
+  if ((r = /^neutral_(.+)$/.exec(base))) return `neutral: ${word(r[1])}${n}`;
+  if ((r = /^(.+)_oscillation$/.exec(base))) return `${word(r[1])} oscillation${n}`;
+  if ((r = /^(.+)_mode$/.exec(base))) return `${word(r[1])} real mode${n}`;
+  return base.replace(/_/g, " ") + n;
+}
+
 export const SYMBOLS = ["circle", "square", "diamond", "triangle-up", "cross", "x", "triangle-down", "star"];
 export const DASHES = ["solid", "dash", "dot", "dashdot", "longdash", "longdashdot"];
 export const MEASURED = "#111111";
@@ -92,12 +122,12 @@ export function rootLocusTraces(result, { vehicle, symbol = "circle", showNeutra
         const mag = Math.hypot(z.re, z.im);
         x.push(z.re);
         y.push(f);
-        custom.push([speeds[k], mode.label, mag > 0 ? -z.re / mag : null, vehicle || result.model]);
+        custom.push([speeds[k], modeName(mode.label), mag > 0 ? -z.re / mag : null, vehicle || result.model]);
         sizes.push(size(speeds[k]));
       });
       traces.push({
         type: "scatter", mode: "lines+markers", x, y, customdata: custom,
-        name: `${mode.label}${b.suffix}${vehicle ? ` – ${vehicle}` : ""}`,
+        name: `${modeName(mode.label)}${b.suffix}${vehicle ? ` – ${vehicle}` : ""}`,
         legendgroup: mode.label + legendgroupSuffix, showlegend: bi === 0,
         line: { color: colour, width: faint ? 0.8 : 1.2 },
         marker: { color: colour, symbol, size: sizes, opacity: faint ? 0.35 : 0.9,

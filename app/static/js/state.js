@@ -98,7 +98,7 @@ function changed(reason) {
 
 export async function refreshCatalog() {
   const [presets, vehicles] = await Promise.all([get("/presets"), get("/vehicles", { limit: 1000 })]);
-  state.presets = presets;
+  state.presets = Array.isArray(presets) ? presets : presets.items;  // {items, total} envelope (bare array before)
   state.vehicles = vehicles.items;
   bus.dispatchEvent(new CustomEvent("catalog", { detail: state }));
 }

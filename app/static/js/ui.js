@@ -24,20 +24,52 @@ export function el(tag, attrs = {}, ...children) {
 
 export const DEG = 180 / Math.PI;
 
-/** Number formatting for tables: `digits` significant digits, '-' for null/NaN. */
+// -- numbers: the one place that decides how many digits a number shows ----------------------------
+
+/** A number for display: `digits` significant digits (trailing zeros dropped), '–' for null/NaN,
+ *  exponent notation outside 1e-3..1e5. Every table, label and hover of the dashboard goes through it. */
 export function fmt(x, digits = 4) {
   if (x === null || x === undefined || (typeof x === "number" && !Number.isFinite(x))) return "–";
   if (typeof x !== "number") return String(x);
   if (x === 0) return "0";
   const a = Math.abs(x);
-  if (a >= 1e5 || a < 1e-3) return x.toExponential(digits - 1);
+  if (a >= 1e5 || a < 1e-3) return Number(x.toExponential(digits - 1)).toExponential().replace("e+", "e");
   return String(Number(x.toPrecision(digits)));
 }
 
-/** "1.23 ± 0.04" */
-export function pm(x, se, digits = 4, seDigits = 2) {
-  if (se === null || se === undefined || !Number.isFinite(se)) return fmt(x, digits);
-  return `${fmt(x, digits)} ± ${fmt(se, seDigits)}`;
+/** The decimal places that show `se` to one significant digit (two when it starts with 1 or 2). */
+function seDecimals(se) {
+  const e = Math.floor(Math.log10(se));
+  const lead = Math.floor(se / 10 ** e + 1e-9);
+  return -(e - (lead <= 2 ? 1 : 0));
+}
+
+/** "x ± se" with the standard error rounded to its one (or two) meaningful digits and x to the same
+ *  decimal place: pm(2.1, 5e-4) -> "2.1000 ± 0.0005"; pm(21690, 62) -> "21690 ± 60". Without a finite
+ *  positive se: fmt(x, digits). */
+export function pm(x, se, digits = 4) {
+  if (x === null || x === undefined || !Number.isFinite(x)) return fmt(x, digits);
+  if (se === null || se === undefined || !Number.isFinite(se) || se <= 0) return fmt(x, digits);
+  const d = seDecimals(se);
+  if (d > 0 && d <= 12) return `${x.toFixed(d)} ± ${se.toFixed(d)}`;
+  if (d > 12) return `${x.toExponential(2)} ± ${se.toExponential(0)}`;
+  const step = 10 ** -d;
+  return `${(Math.round(x / step) * step).toFixed(0)} ± ${(Math.round(se / step) * step).toFixed(0)}`;
+}
+
+/** Significant digits a stored value carries (its shortest decimal form), within [lo, hi]:
+ *  0.029 -> 2, 128.984 -> 6, 0.14420000000000002 -> 6 (float noise is cut at hi). */
+export function carriedDigits(x, lo = 3, hi = 6) {
+  if (typeof x !== "number" || !Number.isFinite(x) || x === 0) return lo;
+  const m = Math.abs(x).toExponential().split("e")[0].replace(".", "").replace(/0+$/, "");
+  return Math.min(hi, Math.max(lo, m.length));
+}
+
+/** A value converted for display (e.g. rad -> deg) with the digits its SI source carries:
+ *  0.1442 rad -> "8.262" deg, not "8.26205140579". */
+export function fmtConverted(si, factor = 1) {
+  if (typeof si !== "number") return si === null || si === undefined ? "" : String(si);
+  return fmt(si * factor, carriedDigits(si));
 }
 
 /** A message box: kind in info|ok|warn|error; text or nodes. Empty clears it. */

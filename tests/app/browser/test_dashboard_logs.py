@@ -57,7 +57,8 @@ def test_upload_a_log_and_see_its_fit_residual_and_poles(dash, example_log):
 
 
 def test_time_history_of_the_steering_pulse_with_a_measured_log(dash, example_log):
-    log = dash.server.upload_log(example_log, 77, name="overlay CT29 77 km/h")
+    # the same bytes may be stored already by another test of the session: a second copy on purpose
+    log = dash.server.upload_log(example_log, 77, name="overlay CT29 77 km/h", allow_duplicate="true")
     page = dash.page
     dash.open("time-histories", preset="ttw_ct29")
     traces = dash.wait_plot("#th-plot", 3)

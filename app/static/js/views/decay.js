@@ -3,7 +3,7 @@
 
 import { $, clearErrors, download, el, fmt, message, num, table, toCsv } from "../ui.js";
 import { bus, state, vehicleStamp } from "../state.js";
-import { DASHES, axis, draw, isNeutral, layout, modeColour } from "../plots.js";
+import { DASHES, axis, draw, isNeutral, layout, modeColour, modeName } from "../plots.js";
 import { fillOverlays, runSweeps, speedRange, sweepError, sweepSpecs } from "./sweep.js";
 
 const plot = $("#dr-plot");
@@ -61,10 +61,10 @@ function render(results) {
       if (!showNeutral && isNeutral(m.label)) continue;
       traces.push({
         type: "scatter", mode: "lines+markers", x: result.speeds_kmh, y: m.real_part_per_s,
-        name: `${m.label} – ${spec.name}`, legendgroup: `${m.label}#${i}`,
+        name: `${modeName(m.label)} – ${spec.name}`, legendgroup: `${m.label}#${i}`,
         line: { color: modeColour(m.label), dash: DASHES[i % DASHES.length], width: 1.6 },
         marker: { size: 4, color: modeColour(m.label) },
-        customdata: result.speeds_kmh.map(() => [m.label, spec.name]),
+        customdata: result.speeds_kmh.map(() => [modeName(m.label), spec.name]),
         hovertemplate: "%{customdata[1]}<br><b>%{customdata[0]}</b> at %{x:.1f} km/h<br>Re %{y:.3f} 1/s<extra></extra>",
         meta: { mode: m.label, vehicle: spec.name },
       });
@@ -81,7 +81,7 @@ function render(results) {
                   line: { color: modeColour(c.label), dash: "dot", width: 1.5 } });
     annotations.push({ x: c.speed_kmh, y: 1, xref: "x", yref: "paper", yanchor: "bottom", showarrow: false,
                        yshift: 2 + 12 * (k % 2), font: { size: 11, color: modeColour(c.label) },
-                       text: `${c.label} ${fmt(c.speed_kmh, 4)} km/h` });
+                       text: `${modeName(c.label)} ${fmt(c.speed_kmh, 4)} km/h` });
   });
   shapes.push({ type: "line", xref: "paper", yref: "y", x0: 0, x1: 1, y0: 0, y1: 0, line: { color: "#444", width: 1 } });
   const lay = layout({
@@ -95,7 +95,7 @@ function render(results) {
   const rows = [];
   for (const { spec, result } of results) {
     for (const c of result.critical_speeds) {
-      rows.push([spec.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(c.label)}` }), c.label),
+      rows.push([spec.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(c.label)}` }), modeName(c.label)),
                  c.speed_kmh, c.direction]);
     }
   }

@@ -4,8 +4,9 @@
 import { ApiError, call, post } from "../api.js";
 import { $, DEG, clearErrors, download, el, fmt, message, num, placeErrors, pm, progressBar, table, toCsv } from "../ui.js";
 import { label, specBody, storedId } from "../state.js";
-import { CHANNEL_COLOURS, FIT, MEASURED, axis, clear, draw, layout, modeColour, rootLocusLayout, rootLocusTraces } from "../plots.js";
+import { CHANNEL_COLOURS, FIT, MEASURED, axis, clear, draw, layout, modeColour, modeName, rootLocusLayout, rootLocusTraces } from "../plots.js";
 import { changed, forget, listLogs, logWithData } from "./logdata.js";
+import { channelTable, drawPreview, estimateHit, installDropZone } from "./logpreview.js";
 
 const box = $("#log-msg");
 const fitBox = $("#fit-msg");
@@ -58,14 +59,63 @@ async function remove(id) {
   }
 }
 
-function choose(id) {
+function choose(id, { keepPreview = false } = {}) {
   selected = id;
+  const pv = $("#log-preview-box");
+  if (pv && !keepPreview) pv.hidden = true;
   renderList();
   $("#fit-run").disabled = false;
   runFit();
 }
 
-async function upload() {
+let preview = null;      // {file, data (parsed CSV or null), estimate, error}
+
+function previewBox() {
+  let node = $("#log-preview-box");
+  if (!node) {
+    node = el("div", { id: "log-preview-box", class: "preview", hidden: true },
+      el("div", { class: "row" }, el("h3", { text: "Preview before storing" }), el("span", { id: "log-preview-what", class: "hint" })),
+      el("div", { id: "log-preview-channels", class: "tablewrap" }),
+      el("div", { id: "log-preview", class: "plot preview-plot" }));
+    $("#view-logs .main").prepend(node);
+  }
+  return node;
+}
+
+/** A file was chosen or dropped: show its channels, the estimated hit and window, and the header's fields. */
+function showPreview(file, data, error) {
+  const node = previewBox();
+  node.hidden = false;
+  $("#fit-placeholder").hidden = true;
+  preview = { file, data, error, estimate: data ? estimateHit(data) : null };
+  const header = data ? data.header : {};
+  $("#log-name").placeholder = header.name ? `from the file: ${header.name}` : "from the file";
+  $("#log-speed").placeholder = header.speed_kmh ? `from the file: ${header.speed_kmh}` : "from file";
+  $("#log-preview-what").textContent = ` ${file.name} (${fmt(file.size / 1024, 3)} kB)`
+    + (data ? ` · ${data.time_s.length}${data.truncated ? "+ (preview of the first rows)" : ""} samples` : "")
+    + (header.speed_kmh ? ` · ${header.speed_kmh} km/h` : "") + (header.name ? ` · name “${header.name}”` : "");
+  if (!data) {
+    $("#log-preview-channels").replaceChildren(el("p", { class: "hint", text: `No preview: ${error}.` }));
+    clear($("#log-preview"));
+    return;
+  }
+  $("#log-preview-channels").replaceChildren(channelTable(data));
+  const marks = preview.estimate ? [{ kind: "estimate", ...preview.estimate }] : [];
+  drawPreview($("#log-preview"), data, marks, `${file.name}: channels (not stored yet)${preview.estimate ? "; grey: estimated hit and window" : ""}`);
+  message(box, "info", `Previewing ${file.name}: not stored yet. Check the channels${preview.estimate ? " and the estimated hit" : ""}, then Upload.`);
+}
+
+/** The stored log's own detection drawn over the preview (it replaces the estimate). */
+function showDetected(log) {
+  if (!preview || !preview.data) { const n = $("#log-preview-box"); if (n) n.hidden = true; return; }
+  const s = log.summary;
+  const marks = [{ kind: "detected", hit_s: s.impulse ? s.impulse.time_s : null, window: s.free_decay_window_s }];
+  if (preview.estimate) marks.push({ kind: "estimate", hit_s: preview.estimate.hit_s, window: null });
+  drawPreview($("#log-preview"), preview.data, marks, `Stored as log #${log.id} “${log.name}”: green, the service's detected hit and fit window`);
+  $("#log-preview-box h3").textContent = "Stored log";
+}
+
+async function upload(allowDuplicate = false) {
   const formNode = $("#log-upload");
   clearErrors(formNode);
   message(box, "");
@@ -81,19 +131,32 @@ async function upload() {
     if (v) form.append(name, v);
   }
   if ($("#log-attach").checked && storedId()) form.append("vehicle_id", String(storedId()));
+  if (allowDuplicate) form.append("allow_duplicate", "true");
   try {
     const log = await call("POST", "/logs", { form });
+    showDetected(log);
     message(box, "ok", `Stored log #${log.id} “${log.name}”: ${log.summary.n_samples} samples at ${fmt(log.summary.sample_rate_hz)} Hz, `
       + `${log.speed_kmh} km/h${log.summary.impulse ? `, hit at ${fmt(log.summary.impulse.time_s)} s` : ""}.`
       + (log.summary.notes.length ? `\n${log.summary.notes.join("\n")}` : ""));
     $("#log-file").value = "";
+    $("#log-name").placeholder = "from the file";
+    $("#log-speed").placeholder = "from file";
     await refresh();
     changed();
-    choose(log.id);
+    choose(log.id, { keepPreview: true });
   } catch (err) {
     if (err instanceof ApiError && err.status === 422) {
       const left = placeErrors(formNode, err.items);
       message(box, "error", left.length ? ApiError.text(422, left) : "The API rejected the upload: see the marked fields.");
+    } else if (err instanceof ApiError && err.status === 409) {
+      // the same bytes are stored already (same sha256): offer that log, or a second copy on purpose
+      const text = typeof err.detail === "string" ? err.detail : err.message;
+      const m = /log (\d+)/.exec(text);
+      const existing = m ? Number(m[1]) : null;
+      message(box, "warn", `${text}`, el("div", { class: "buttons" },
+        existing ? el("button", { type: "button", id: "log-use-existing", class: "primary", text: `Use log #${existing}`,
+                                  onclick: async () => { message(box, ""); await refresh(); choose(existing); } }) : null,
+        el("button", { type: "button", id: "log-store-copy", text: "Store a second copy", onclick: () => upload(true) })));
     } else {
       message(box, "error", err.message);
     }
@@ -212,8 +275,8 @@ function renderFit() {
     el("span", {}, el("span", { class: "swatch", style: `background:${match[i] ? modeColour(match[i].label) : "#111"}` }),
        `${i + 1}${m.resolved === false ? "?" : ""}`),
     pm(m.frequency_hz, m.frequency_hz_se, 4, 1), fmt(m.damping_ratio, 3), pm(m.real_part_per_s ?? -m.decay_rate_per_s, m.real_part_per_s_se ?? m.decay_rate_per_s_se, 4, 1),
-    el("span", { title: match[i] ? `model ${match[i].label} at ${log.speed_kmh} km/h: ${fmt(match[i].frequency_hz, 4)} Hz, Re ${fmt(match[i].re, 4)} 1/s` : "" },
-       match[i] ? match[i].label : "–"),
+    el("span", { title: match[i] ? `model ${modeName(match[i].label)} at ${log.speed_kmh} km/h: ${fmt(match[i].frequency_hz, 4)} Hz, Re ${fmt(match[i].re, 4)} 1/s` : "" },
+       match[i] ? modeName(match[i].label) : "–"),
   ]);
   $("#fit-modes").replaceChildren(table(["#", "f [Hz]", "ζ", "Re [1/s]", "≈ model"], rows,
     { title: "Fitted modes (± one standard error; ? = not resolved) against the nearest model mode at the log's speed" }));
@@ -234,9 +297,9 @@ function renderPoles() {
       const z = m.eigenvalues[k];
       const mag = Math.hypot(z.re, z.im);
       traces.push({
-        type: "scatter", mode: "markers", x: [z.re], y: [Math.abs(z.im) / (2 * Math.PI)], name: `${m.label} model at ${log.speed_kmh} km/h`,
+        type: "scatter", mode: "markers", x: [z.re], y: [Math.abs(z.im) / (2 * Math.PI)], name: `${modeName(m.label)} model at ${log.speed_kmh} km/h`,
         marker: { symbol: "circle-open", size: 14, color: modeColour(m.label), line: { width: 2.5 } },
-        customdata: [[log.speed_kmh, m.label, mag ? -z.re / mag : null]],
+        customdata: [[log.speed_kmh, modeName(m.label), mag ? -z.re / mag : null]],
         hovertemplate: "model <b>%{customdata[1]}</b> at %{customdata[0]} km/h<br>Re %{x:.3f} 1/s<br>f %{y:.3f} Hz<br>ζ %{customdata[2]:.3f}<extra></extra>",
         meta: { source: "model-at-speed", mode: m.label },
       });
@@ -248,7 +311,7 @@ function renderPoles() {
       type: "scatter", mode: "markers", x: [re], y: [m.frequency_hz],
       error_x: { type: "data", array: [m.real_part_per_s_se ?? m.decay_rate_per_s_se ?? 0], visible: true, color: MEASURED },
       error_y: { type: "data", array: [m.frequency_hz_se ?? 0], visible: true, color: MEASURED },
-      name: `fit mode ${i + 1}${match[i] ? ` (≈ ${match[i].label})` : ""}`,
+      name: `fit mode ${i + 1}${match[i] ? ` (≈ ${modeName(match[i].label)})` : ""}`,
       marker: { symbol: "star", size: 13, color: match[i] ? modeColour(match[i].label) : MEASURED, line: { width: 1, color: MEASURED } },
       customdata: [[log.speed_kmh, m.damping_ratio]],
       hovertemplate: `fitted mode ${i + 1} (${log.name}) at %{customdata[0]} km/h<br>Re %{x:.3f} 1/s<br>f %{y:.3f} Hz<br>ζ %{customdata[1]:.3f}<extra></extra>`,
@@ -282,6 +345,7 @@ export default {
   id: "logs",
   init() {
     $("#log-upload").addEventListener("submit", (e) => { e.preventDefault(); upload(); });
+    installDropZone($("#log-upload"), $("#log-file"), showPreview);
     $("#fit-form").addEventListener("submit", (e) => { e.preventDefault(); runFit(); });
     $("#fit-csv").addEventListener("click", csv);
     $("#logs-mine").addEventListener("change", () => refresh().catch((err) => message(box, "error", err.message)));

@@ -2,7 +2,7 @@
 
 import { $, clearErrors, download, el, fmt, message, num, table, toCsv } from "../ui.js";
 import { bus, state, vehicleStamp } from "../state.js";
-import { SYMBOLS, DASHES, draw, modeColour, rootLocusLayout, rootLocusTraces } from "../plots.js";
+import { SYMBOLS, DASHES, draw, modeColour, modeName, rootLocusLayout, rootLocusTraces } from "../plots.js";
 import { fillOverlays, runSweeps, speedRange, sweepError, sweepSpecs } from "./sweep.js";
 
 const plot = $("#rl-plot");
@@ -40,7 +40,7 @@ function render(results) {
   const rows = [];
   for (const { spec, result } of results) {
     for (const c of result.critical_speeds) {
-      rows.push([spec.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(c.label)}` }), c.label),
+      rows.push([spec.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(c.label)}` }), modeName(c.label)),
                  c.speed_kmh, c.frequency_hz, c.direction]);
     }
   }

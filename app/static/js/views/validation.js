@@ -2,58 +2,28 @@
 // diagnosis as a job (POST /diagnoses), accept (POST /diagnoses/{id}/accept), error history
 // (GET /vehicles/{id}/history) and the effects registry (GET /effects).
 //
-// The view reads /openapi.json and says which of these endpoints a server lacks instead of failing.
+// The study report (GET /vehicles/{id}/report) opens from the "Report" button.
 // Shapes: app/schemas/validation.py (ComparisonOut.result is the core's Comparison.to_dict(), the job result
 // of a diagnosis is DiagnosisOut, accept answers AcceptOut, history HistoryOut); optional fields via `pick`.
 
-import { ApiError, get, has, post } from "../api.js";
+import { API, ApiError, get, post } from "../api.js";
 import { $, busy, clearErrors, download, el, fmt, message, placeErrors, pm, progressBar, table, toCsv } from "../ui.js";
 import { refreshCatalog, select, state, storedId } from "../state.js";
-import { axis, clear, draw, layout, modeColour } from "../plots.js";
+import { axis, clear, draw, layout, modeColour, modeName } from "../plots.js";
 import { changed as logsChanged, listLogs } from "./logdata.js";
 
 const box = $("#val-msg");
-const NEEDS = [
-  ["get", "/studies", "shipped studies"],
-  ["post", "/studies/{name}/load", "loading a study"],
-  ["post", "/comparisons", "comparison"],
-  ["post", "/diagnoses", "diagnosis"],
-  ["post", "/diagnoses/{id}/accept", "accepting a candidate"],
-  ["get", "/vehicles/{id}/history", "error history"],
-  ["get", "/effects", "effects list"],
-];
-let available = {};      // "get /studies" -> bool
 let studies = [];
 let lastComparison = null;
 let lastDiagnosis = null;
 let vehicleLogs = [];
 let shownFor = null;     // the vehicle id the results on screen belong to
 
-const can = (m, p) => available[`${m} ${p}`];
 const listOf = (r, ...keys) => (Array.isArray(r) ? r : keys.map((k) => r && r[k]).find(Array.isArray) || []);
 /** The first defined field of `obj` among `keys` (the validation schemas are read defensively). */
 const pick = (obj, ...keys) => { for (const k of keys) if (obj && obj[k] !== undefined && obj[k] !== null) return obj[k]; return undefined; };
 
-async function detect() {
-  const missing = [];
-  for (const [m, p, what] of NEEDS) {
-    available[`${m} ${p}`] = await has(m, p);
-    if (!available[`${m} ${p}`]) missing.push(`${m.toUpperCase()} /api/v1${p} (${what})`);
-  }
-  const note = $("#val-missing");
-  if (missing.length) {
-    message(note, "warn", "Not available on this server yet – the validation loop needs:\n" + missing.map((x) => `• ${x}`).join("\n")
-      + "\nThe rest of the dashboard works without them.");
-  } else {
-    message(note, "");
-  }
-  $("#study-load").disabled = !can("post", "/studies/{name}/load");
-  $("#val-compare").disabled = !can("post", "/comparisons");
-  $("#val-diagnose").disabled = !can("post", "/diagnoses");
-}
-
 async function loadStudies() {
-  if (!can("get", "/studies")) return;
   studies = listOf(await get("/studies"), "items", "studies").map((s) => (typeof s === "string" ? { name: s } : s));
   const sel = $("#study-select");
   const keep = sel.value;
@@ -70,7 +40,6 @@ function describeStudy() {
 }
 
 async function loadEffects() {
-  if (!can("get", "/effects")) return;
   const effects = listOf(await get("/effects"), "items", "effects");
   const rows = effects.map((e) => [e.name, (e.applies_to || []).join(", "),
     (e.parameters || []).map((p) => `${p.name} [${p.unit}]`).join(", "), e.linear === false ? "nonlinear" : "linear"]);
@@ -120,9 +89,7 @@ function diagnosisBody() {
 
 function fail(err) {
   clearErrors($("#view-validation"));
-  if (err instanceof ApiError && err.missingRoute) {
-    message(box, "warn", `This server does not have ${err.path} yet.`);
-  } else if (err instanceof ApiError && err.status === 422) {
+  if (err instanceof ApiError && err.status === 422) {
     const left = placeErrors($("#view-validation aside"), err.items);
     message(box, "error", left.length ? ApiError.text(422, left) : "See the marked fields.");
   } else {
@@ -130,25 +97,83 @@ function fail(err) {
   }
 }
 
+/** Load a shipped study: it creates a NEW stored vehicle (the study's vehicle under test) holding the study's
+ *  logs, and selects it. A name already taken (a second load) gets " (2)", " (3)", ... */
 async function loadStudy() {
   const name = $("#study-select").value;
   if (!name) { message(box, "warn", "Choose a study first."); return; }
   const path = `/studies/${encodeURIComponent(name)}/load`;
-  let r;
-  try {
-    r = await post(path, {});
-  } catch (err) {
-    if (!(err instanceof ApiError) || err.status !== 409) throw err;
-    // a vehicle of the default name exists: make another one
-    r = await post(path, { vehicle_name: `study ${name} ${new Date().toISOString().slice(0, 19).replace("T", " ")}` });
+  let r = null;
+  for (let n = 1; n <= 50 && !r; n++) {
+    try {
+      r = await post(path, n === 1 ? {} : { vehicle_name: `study ${name} (${n})` });
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 409) throw err;
+    }
   }
+  if (!r) throw new Error(`Every name “study ${name} (2..50)” is taken: rename or delete some vehicles.`);
   await refreshCatalog();
   await select(`vehicle:${r.vehicle_id}`);
   logsChanged();
   await refreshVehicleLogs();
-  message(box, "ok", `Loaded study “${r.study || name}”: vehicle #${r.vehicle_id} with ${(r.log_ids || []).length} log(s). `
-    + "Compare or diagnose it now.");
+  const v = state.vehicles.find((x) => x.id === r.vehicle_id);
+  message(box, "ok", `Loaded study “${r.study || name}” as the new vehicle #${r.vehicle_id}${v ? ` “${v.name}”` : ""} with `
+    + `${(r.log_ids || []).length} log(s); it is now selected. Compare or diagnose it now.`);
   await refreshHistory();
+}
+
+const SHORT_CH = { steer_angle: "δ", tilt_lever_angle: "φl", roll_angle: "φ" };
+const CH_NAME = { steer_angle: "steer angle δ", tilt_lever_angle: "tilting lever φl", roll_angle: "roll φ" };
+/** Lines shown per group of "Where it fails" before "n more". */
+const FAILURE_LINES = 3;
+
+/** "Where it fails", grouped by log and channel (pole errors form their own group per log), worst group
+ *  first; each line carries a severity in units of its own threshold (> 1 fails). */
+export function failureGroups(c) {
+  const groups = new Map();
+  const add = (log, channel, severity, text) => {
+    const key = `${log.name}|${channel}`;
+    if (!groups.has(key)) groups.set(key, { log: log.name, speed: log.speed_kmh, channel, items: [] });
+    groups.get(key).items.push({ severity, text });
+  };
+  for (const l of c.logs || []) {
+    for (const ch of l.channels || []) {
+      const excess = ch.nrmse / Math.max(ch.noise_floor_nrmse || 0, 1e-12);
+      if (excess > 1.5) add(l, ch.channel, excess / 1.5, `NRMSE ${fmt(ch.nrmse, 3)}, ${fmt(excess, 2)}× its noise floor ${fmt(ch.noise_floor_nrmse, 2)}`);
+    }
+    for (const w of l.windows || []) {
+      if (w.rms_residual_sigmas > 2) add(l, w.channel, w.rms_residual_sigmas / 2, `${fmt(w.start_s, 3)}–${fmt(w.stop_s, 3)} s: residual ${fmt(w.rms_residual_sigmas, 2)} noise σ`);
+    }
+    for (const m of l.modes || []) {
+      if (!m.significant) continue;
+      const z = Math.max(Math.abs(m.z_frequency || 0), Math.abs(m.z_real_part || 0));
+      add(l, "poles", z / 3, `${modeName(m.label)}: frequency off by ${fmt(m.frequency_difference_hz, 2)} Hz (z ${fmt(m.z_frequency, 2)}), `
+        + `Re off by ${fmt(m.real_part_difference_per_s, 2)} 1/s (z ${fmt(m.z_real_part, 2)})`);
+    }
+  }
+  const out = [...groups.values()];
+  for (const g of out) {
+    g.items.sort((a, b) => b.severity - a.severity);
+    g.worst = g.items[0].severity;
+  }
+  return out.sort((a, b) => b.worst - a.worst);
+}
+
+function renderFailures(c) {
+  const groups = failureGroups(c);
+  if (!groups.length) {
+    const text = (c.failures || []).length ? "See the tables below." : "Nowhere: every channel is within 1.5× its noise floor and no pole differs significantly.";
+    return el("p", { class: "hint", text });
+  }
+  return el("div", { id: "val-failures", class: "failures" }, groups.map((g) => {
+    const head = `${g.log} (${fmt(g.speed, 3)} km/h) · ${g.channel === "poles" ? "poles (Eq. 9 fit vs model)" : CH_NAME[g.channel] || g.channel}`;
+    const shown = g.items.slice(0, FAILURE_LINES).map((i) => el("li", { text: i.text }));
+    const rest = g.items.slice(FAILURE_LINES);
+    return el("div", { class: "failure-group", dataset: { log: g.log, channel: g.channel } },
+      el("b", { text: head }), el("small", { text: ` · worst ${fmt(g.worst, 2)}× the threshold` }),
+      el("ul", {}, shown),
+      rest.length ? el("details", {}, el("summary", { text: `${rest.length} more` }), el("ul", {}, rest.map((i) => el("li", { text: i.text })))) : null);
+  }));
 }
 
 /** c: the core's comparison (ComparisonOut.result); meta: the ComparisonOut (id, version, total_error). */
@@ -158,15 +183,13 @@ function renderComparison(c, meta = {}) {
   $("#val-placeholder").hidden = true;
   const total = pick(meta, "total_error") ?? pick(c, "total_error");
   const floor = pick(c, "noise_floor");
-  const failures = c.failures || [];
   $("#val-summary").replaceChildren(
     el("div", {}, meta.version ? `Version ${meta.version}${meta.id ? ` (comparison #${meta.id})` : ""}: ` : "",
       "total error (mean NRMSE) ", el("b", { id: "val-total", text: fmt(total, 4) }), " · noise floor ", el("b", { text: fmt(floor, 4) }),
       total && floor ? ` · ${fmt(total / floor, 3)}× the floor` : "",
       Object.keys(c.calibrated || {}).length ? ` · calibrated: ${Object.entries(c.calibrated).map(([k, v]) => `${k} = ${pm(v.value, v.se)}`).join(", ")}` : ""),
-    el("h3", { text: "Where it fails" }),
-    failures.length ? el("ol", { id: "val-failures" }, failures.map((f) => el("li", { text: f })))
-      : el("p", { class: "hint", text: "Nowhere: every channel is within 1.5× its noise floor and no pole differs significantly." }));
+    el("h3", { text: "Where it fails (by log and channel, worst first)" }),
+    renderFailures(c));
   const logRows = (c.logs || []).map((l) => ({
     attrs: { class: (l.channels || []).some((ch) => ch.nrmse > 1.5 * ch.noise_floor_nrmse) ? "bad" : "" },
     cells: [l.name, l.speed_kmh, l.nrmse,
@@ -179,7 +202,7 @@ function renderComparison(c, meta = {}) {
   for (const l of c.logs || []) {
     for (const m of l.modes || []) {
       modeRows.push({ attrs: { class: m.significant ? "bad" : "" }, cells: [
-        l.name, el("span", {}, el("span", { class: "swatch", style: `background:${modeColour(m.label)}` }), m.label),
+        l.name, el("span", { title: m.label }, el("span", { class: "swatch", style: `background:${modeColour(m.label)}` }), modeName(m.label)),
         pm(m.measured_frequency_hz, m.measured_frequency_hz_se), m.model_frequency_hz, m.frequency_difference_hz,
         pm(m.measured_real_part_per_s, m.measured_real_part_per_s_se), m.model_real_part_per_s, m.real_part_difference_per_s,
         `${fmt(m.z_frequency, 2)} / ${fmt(m.z_real_part, 2)}`, m.significant ? "yes" : "no"] });
@@ -191,8 +214,6 @@ function renderComparison(c, meta = {}) {
   renderWindows(c);
   $("#val-csv").disabled = false;
 }
-
-const SHORT_CH = { steer_angle: "δ", tilt_lever_angle: "φl", roll_angle: "φ" };
 
 /** Heat map of the free-decay error per 0.5 s window: one row per log and channel, windows counted from
  *  each log's free-decay start. */
@@ -237,6 +258,40 @@ async function compare() {
   }
 }
 
+/** Why a candidate is rejected (it must not be accepted without a confirmation), or "" when it is not:
+ *  the server's own reason when it gives one, else the rules of the ranking: it does not improve the
+ *  criterion, does not reduce the error, or its values cannot be identified from these logs. */
+export function rejection(c) {
+  const own = pick(c, "rejected_reason", "rejection_reason", "rejection");
+  if (typeof own === "string" && own) return own;
+  if (c.rejected === true) return "rejected by the diagnosis";
+  if (c.rejected === false) return "";
+  const dc = pick(c, "criterion_difference", "delta_bic");
+  if (dc !== undefined && dc >= 0) return `makes the criterion worse (Δ ${dc > 0 ? "+" : ""}${fmt(dc, 5)})`;
+  if (c.error_reduction !== undefined && c.error_reduction !== null && c.error_reduction <= 0) return "does not reduce the error";
+  if (c.identifiability && c.identifiability.identifiable === false) return "its values cannot be identified from these logs";
+  return "";
+}
+
+/** "name = 11.000 ± 0.021" per fitted value; the candidate's own name is not repeated in front of its values. */
+function valuesText(c) {
+  return Object.entries(c.values || {}).map(([k, v]) => {
+    const short = k === c.name ? "" : `${k.startsWith(`${c.name}.`) ? k.slice(c.name.length + 1) : k} = `;
+    return `${short}${pm(v, (c.standard_errors || {})[k])}`;
+  }).join(", ");
+}
+
+/** The verdict in one sentence built from the ranking (the candidate named once, its values rounded to their
+ *  standard errors); the API's own wording when the verdict names no candidate. */
+export function verdictText(d) {
+  const best = (d.candidates || []).find((c) => !rejection(c));
+  const errors = (c) => `error ${fmt(d.baseline_error, 3)} → ${fmt(c.error_after, 3)} (noise floor ${fmt(d.noise_floor, 3)}), `
+    + `Δ criterion ${fmt(pick(c, "criterion_difference", "delta_bic"), 5)}`;
+  if (d.verdict === "recalibrate" && best) return `Recalibrate ${best.name} to ${valuesText(best) || "its fitted value"}: ${errors(best)}.`;
+  if (d.verdict === "add_effect" && best) return `Add the effect ${best.name} (${valuesText(best) || "no parameters"}): ${errors(best)}.`;
+  return d.explanation || "";
+}
+
 function renderDiagnosis(d, jobId) {
   lastDiagnosis = { ...d, _id: pick(d, "id", "diagnosis_id") ?? jobId };
   shownFor = storedId();
@@ -249,32 +304,51 @@ function renderDiagnosis(d, jobId) {
     el("b", { text: `Diagnosis of vehicle #${pick(d, "vehicle_id") ?? storedId()}${d.version ? ` version ${d.version}` : ""}` }),
     el("small", { text: ` · baseline error ${fmt(pick(d, "baseline_error"), 4)}, noise floor ${fmt(pick(d, "noise_floor"), 4)}`
       + ` · ${pick(d, "criterion") || ""}${pick(d, "seconds") ? ` · ${fmt(d.seconds, 3)} s` : ""}` }),
-    el("p", { text: pick(d, "explanation") || "" }));
+    el("p", { id: "diag-verdict-text", text: verdictText(d), title: d.explanation || "" }));
   const cands = d.candidates || [];
-  const canAccept = can("post", "/diagnoses/{id}/accept");
-  const rows = cands.map((c, i) => ({
-    attrs: { class: i === 0 ? "best" : "", dataset: { candidate: c.name } },
-    cells: [i + 1,
-            el("button", { type: "button", class: i === 0 ? "small primary" : "small", disabled: !canAccept || !!d.accepted_candidate,
-                           title: canAccept ? "Store the vehicle with this candidate as a new version" : "POST /diagnoses/{id}/accept is not available yet",
-                           dataset: { accept: c.name },
-                           text: d.accepted_candidate === c.name ? `Accepted (version ${d.accepted_version ?? "?"})` : "Accept" }),
-            el("span", {}, c.name, el("small", { text: ` ${c.kind}` })),
-            el("span", { class: "values", title: Object.keys(c.values || {}).join(", ") },
-               Object.entries(c.values || {}).map(([k, v]) => {
-                 const short = k === c.name ? "" : `${k.startsWith(`${c.name}.`) ? k.slice(c.name.length + 1) : k} = `;
-                 return `${short}${pm(v, (c.standard_errors || {})[k], 4, 2)}`;
-               }).join("; ") || "–"),
-            pick(c, "error_after"), pick(c, "error_reduction") !== undefined ? `${fmt(100 * c.error_reduction, 3)} %` : "–",
-            pick(c, "criterion_difference", "delta_bic"),
-            c.identifiability ? el("span", { title: `max |correlation| ${fmt(c.identifiability.max_abs_correlation, 3)}, `
-                                              + `Fisher condition ${fmt(c.identifiability.fisher_condition, 3)}` },
-                                    c.identifiability.identifiable ? "yes" : "no") : "–"],
-  }));
+  const accepted = d.accepted_candidate;
+  const rows = cands.map((c, i) => {
+    const why = rejection(c);
+    const isAccepted = accepted === c.name;
+    return {
+      attrs: { class: [i === 0 && !why ? "best" : "", why ? "rejected" : "", isAccepted ? "accepted" : ""].filter(Boolean).join(" "),
+               dataset: { candidate: c.name, rejected: why ? "1" : "" }, title: why ? `Rejected: ${why}` : "" },
+      cells: [i + 1,
+              el("button", { type: "button", class: i === 0 && !why ? "small primary" : "small", disabled: !!accepted,
+                             title: why ? `Rejected (${why}): accepting it asks for a confirmation` : "Store the vehicle with this candidate as a new version",
+                             dataset: { accept: c.name, rejected: why ? "1" : "" },
+                             text: isAccepted ? `Accepted (version ${d.accepted_version ?? "?"})` : (why ? "Accept anyway…" : "Accept") }),
+              el("span", {}, c.name, el("small", { text: ` ${c.kind}` }), why ? el("div", { class: "reason", text: `rejected: ${why}` }) : null),
+              el("span", { class: "values", title: Object.keys(c.values || {}).join(", ") }, valuesText(c) || "–"),
+              pick(c, "error_after"), pick(c, "error_reduction") !== undefined ? `${fmt(100 * c.error_reduction, 3)} %` : "–",
+              pick(c, "criterion_difference", "delta_bic"),
+              c.identifiability ? el("span", { title: `max |correlation| ${fmt(c.identifiability.max_abs_correlation, 3)}, `
+                                                + `Fisher condition ${fmt(c.identifiability.fisher_condition, 3)}` },
+                                      c.identifiability.identifiable ? "yes" : "no") : "–"],
+    };
+  });
   $("#diag-candidates").replaceChildren(cands.length
     ? table(["#", "", "candidate", "fitted value ± s.e.", "error after", "error reduction", "Δ criterion", "identifiable?"], rows,
-            { title: "Ranked by the criterion difference against the current model (negative = better)" })
+            { title: "Ranked by the criterion difference against the current model (negative = better); greyed: rejected" })
     : el("p", { class: "hint", text: "No candidate could be fitted." }));
+}
+
+/** A modal yes/no question (a <dialog>, so it works headless and is testable); resolves true on "yes". */
+function confirmDialog(text, yes) {
+  let dialog = $("#confirm-dialog");
+  if (!dialog) {
+    dialog = el("dialog", { id: "confirm-dialog" },
+      el("form", { method: "dialog" }, el("p", { class: "confirm-text" }),
+         el("div", { class: "buttons" }, el("button", { value: "yes", class: "primary confirm-yes" }), el("button", { value: "no", text: "Cancel" }))));
+    document.body.append(dialog);
+  }
+  $(".confirm-text", dialog).textContent = text;
+  $(".confirm-yes", dialog).textContent = yes;
+  return new Promise((resolve) => {
+    dialog.addEventListener("close", () => resolve(dialog.returnValue === "yes"), { once: true });
+    dialog.returnValue = "";
+    dialog.showModal();
+  });
 }
 
 async function diagnose() {
@@ -291,17 +365,27 @@ async function diagnose() {
 
 async function accept(name, button) {
   const id = lastDiagnosis && lastDiagnosis._id;
-  const r = await post(`/diagnoses/${encodeURIComponent(id)}/accept`, { candidate: name, note: "accepted in the dashboard" });
+  const cand = ((lastDiagnosis && lastDiagnosis.candidates) || []).find((c) => c.name === name) || {};
+  const why = rejection(cand);
+  const body = { candidate: name, note: "accepted in the dashboard" };
+  if (why) {
+    const ok = await confirmDialog(`${name} is rejected: ${why}. Store it as a new version anyway?`, `Accept ${name}`);
+    if (!ok) { message(box, "info", `${name} not accepted.`); return; }
+    body.confirm = true;
+    body.note = `accepted in the dashboard although rejected (${why})`;
+  }
+  const r = await post(`/diagnoses/${encodeURIComponent(id)}/accept`, body);
   const version = r.version || {};
   const vid = pick(version, "vehicle_id") ?? storedId();
   await refreshCatalog();
   await select(`vehicle:${vid}`);
   for (const b of document.querySelectorAll("#diag-candidates [data-accept]")) b.disabled = true;
-  button.textContent = "Accepted";
+  button.textContent = `Accepted (version ${pick(version, "version", "number") ?? "?"})`;
+  button.closest("tr").classList.add("accepted");
   $("#diag-candidates").scrollLeft = 0;
   if (r.comparison) renderComparison(r.comparison.result || {}, r.comparison);
   await refreshHistory();
-  message(box, "ok", `Accepted ${name}: vehicle #${vid} version ${pick(version, "number", "version") ?? "?"}`
+  message(box, "ok", `Accepted ${name}: vehicle #${vid} version ${pick(version, "version", "number") ?? "?"}`
     + (r.comparison ? `, error ${fmt(r.comparison.total_error, 4)} against the same logs.` : "."));
 }
 
@@ -318,7 +402,7 @@ function historyItems(r) {
 async function refreshHistory() {
   const node = $("#hist-plot");
   const id = storedId();
-  if (!id || !can("get", "/vehicles/{id}/history")) { clear(node); return; }
+  if (!id) { clear(node); return; }
   const items = historyItems(await get(`/vehicles/${id}/history`));
   const pts = items.filter((h) => h.error !== null && h.error !== undefined);
   node.dataset.points = String(pts.length);
@@ -387,6 +471,14 @@ export default {
     $("#val-compare").addEventListener("click", (e) => busy(e.target, compare, fail));
     $("#val-diagnose").addEventListener("click", (e) => busy(e.target, diagnose, fail));
     $("#val-csv").addEventListener("click", csv);
+    const report = el("button", { type: "button", id: "val-report", title: "GET /vehicles/{id}/report: one self-contained HTML file "
+                                    + "(versions, comparisons, diagnoses, accepted changes, error history, plots); opens offline" }, "Report");
+    $("#val-csv").after(report);
+    report.addEventListener("click", () => {
+      const id = storedId();
+      if (!id) { message(box, "warn", "The report is of a stored vehicle: load a study or choose one."); return; }
+      window.open(`${API}/vehicles/${id}/report`, "_blank");
+    });
     const tickAll = (on) => { for (const i of $("#diag-effects").querySelectorAll("input")) i.checked = on; };
     $("#diag-effects-all").addEventListener("click", () => tickAll(true));
     $("#diag-effects-none").addEventListener("click", () => tickAll(false));
@@ -398,7 +490,6 @@ export default {
   async show() {
     if (shownFor !== null && shownFor !== storedId()) clearResults();
     try {
-      await detect();
       await Promise.all([loadStudies(), loadEffects(), refreshVehicleLogs(), refreshHistory()]);
     } catch (err) {
       fail(err);

@@ -1,8 +1,9 @@
 // Vehicle view: the parameter form of the current preset / stored vehicle, built from the model's
 // JSON schema (GET /models/{name}); every check is the API's: 422 `detail[].loc` -> the field.
 
-import { ApiError, has, post, call } from "../api.js";
-import { $, DEG, busy, clearErrors, el, fmt, message, placeErrors } from "../ui.js";
+import { ApiError, post, call } from "../api.js";
+import { $, DEG, busy, clearErrors, el, fmt, fmtConverted, message, placeErrors } from "../ui.js";
+import { modeName } from "../plots.js";
 import { bus, deepMerge, getModel, hasEdits, refreshCatalog, select, setEdits, specBody, state, storedEffects, storedId } from "../state.js";
 
 const form = $("#param-form");
@@ -30,11 +31,16 @@ function getPath(obj, path) {
   return path.reduce((o, k) => (o === undefined || o === null ? undefined : o[k]), obj);
 }
 
+/** The text of a value in the form: SI numbers as stored (float noise cut at 12 digits); angles in degrees
+ *  with the digits their radian value carries (0.1442 rad -> "8.262", not "8.26205140579"). */
 function display(value, schema) {
   if (value === null || value === undefined) return "";
-  if (typeof value === "number") return String(isAngle(schema) ? Number((value * DEG).toPrecision(12)) : value);
+  if (typeof value === "number") return isAngle(schema) ? fmtConverted(value, DEG) : String(Number(value.toPrecision(12)));
   return String(value);
 }
+
+/** "Amati 2011 Table 4" -> "Table 4" (the paper is the source of most values; the tooltip has the full text). */
+const shortSource = (source) => (source || "").replace(/^Amati(?: et al\.)? 2011,?\s*(?:VSD 49\(6\),?\s*)?/, "");
 
 /** The SI value of an input: a number, null (empty & nullable), or the raw text for the API to reject. */
 function parse(row) {
@@ -55,7 +61,8 @@ function same(a, b) {
 function collectEdits() {
   let edits = {};
   for (const row of rows) {
-    const v = parse(row);
+    // Untouched text is the stored value, whatever digits the display rounded it to.
+    const v = row.type !== "boolean" && row.input.value === row.shown ? getPath(state.base, row.path) : parse(row);
     const base = getPath(state.base, row.path);
     const changed = !same(v, base ?? (row.type === "boolean" ? false : null));
     row.input.closest("tr").classList.toggle("changed", changed);
@@ -79,13 +86,14 @@ function leafRow(root, name, schema, path) {
   input.setAttribute("aria-label", path.join("."));
   const tip = [schema.description, schema.source && `Source: ${schema.source}`,
                isAngle(schema) && "Shown in degrees; the API takes radians."].filter(Boolean).join("\n");
-  const row = { path, input, schema, type, isAngle: isAngle(schema) };
+  const row = { path, input, schema, type, isAngle: isAngle(schema), shown: input.value };
   rows.push(row);
   return el("tr", { title: tip, dataset: { path: path.join(".") } },
     el("td", { class: "name" }, el("label", { for: input.id }, el("code", { text: name }))),
     el("td", { class: "sym", text: schema.symbol || "" }),
     el("td", { class: "value" }, el("div", { class: "field" }, input)),
-    el("td", { class: "unit", text: unitOf(schema) }));
+    el("td", { class: "unit", text: unitOf(schema) }),
+    el("td", { class: "src", title: schema.source || "", text: shortSource(schema.source) }));
 }
 
 /** A map-valued parameter (e.g. ``uncertainty``: name -> standard deviation) shown read-only as
@@ -101,7 +109,8 @@ function mapRow(name, schema, path) {
     el("td", { class: "name" }, el("code", { text: name })),
     el("td", { class: "sym", text: "" }),
     el("td", { class: "value" }, el("code", { text })),
-    el("td", { class: "unit", text: "read-only" }));
+    el("td", { class: "unit", text: "read-only" }),
+    el("td", { class: "src", text: shortSource(schema.source) }));
 }
 
 /** The API's plausibility warnings of a stored vehicle (possible but unusual values), next to the form. */
@@ -122,7 +131,9 @@ function group(root, title, props, path, open) {
     else if (schema && ["object", "array"].includes(leafType(schema))) leaves.push(mapRow(name, schema, [...path, name]));
     else leaves.push(leafRow(root, name, raw, [...path, name]));
   }
-  const body = el("table", { class: "params" }, el("tbody", {}, leaves));
+  const body = el("table", { class: "params" },
+    el("thead", {}, el("tr", {}, ["parameter", "symbol", "value", "unit", "source"].map((h) => el("th", { text: h })))),
+    el("tbody", {}, leaves));
   const out = [];
   const head = el("summary", { title: title.description || "" }, title.name, title.description ? el("small", { text: ` – ${title.description.split(/(?<=\.)\s/)[0]}` }) : "");
   out.push(el("details", { class: "group", open, dataset: { loc: ["parameters", ...path].join(".") } }, head, body));
@@ -174,9 +185,7 @@ function fail(err, box = msg) {
   clearErrors(store);
   const left = err instanceof ApiError && err.status === 422
     ? placeErrors(store, err.items.filter((i) => (i.loc || [])[1] !== "parameters")) : [];
-  if (err instanceof ApiError && err.missingRoute) {
-    message(box, "warn", `This server does not have ${err.path} yet.`);
-  } else if (placed && !left.length) {
+  if (placed && !left.length) {
     message(box, "error", "The API rejected some values: see the marked fields.");
   } else {
     message(box, "error", err instanceof ApiError && err.status === 422 ? ApiError.text(422, left.length ? left : err.items) : err.message);
@@ -203,7 +212,7 @@ async function check() {
   const body = { ...specBody(), speed_kmh: 60 };
   const r = await post("/analyses/mode-shapes", body);
   clearErrors(form);
-  const modes = r.modes.filter((m) => !m.label.startsWith("neutral")).map((m) => `${m.label} ${fmt(m.frequency_hz, 3)} Hz`);
+  const modes = r.modes.filter((m) => !m.label.startsWith("neutral")).map((m) => `${modeName(m.label)} ${fmt(m.frequency_hz, 3)} Hz`);
   message(msg, "ok", `Accepted${hasEdits() ? " (edited values)" : ""}. At 60 km/h: ${modes.join(", ")}.`);
 }
 
@@ -236,15 +245,11 @@ export default {
     }, fail));
     $("#vehicle-save-version").addEventListener("click", (e) => busy(e.target, async () => {
       const id = storedId();
-      if (!(await has("post", "/vehicles/{id}/versions"))) {
-        message(msg, "warn", "Vehicle versions need POST /api/v1/vehicles/{id}/versions, which this server does not have yet.");
-        return;
-      }
       // VersionIn: parameters override the current version's set
       const r = await post(`/vehicles/${id}/versions`, { parameters: state.edits, note: "edited in the dashboard" });
       await refreshCatalog();
       await select(`vehicle:${id}`);
-      message(msg, "ok", `Version ${r.number ?? "?"} of vehicle #${id} stored.`);
+      message(msg, "ok", `Version ${r.version ?? r.number ?? "?"} of vehicle #${id} stored.`);
     }, fail));
   },
   show() {
