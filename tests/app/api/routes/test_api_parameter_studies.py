@@ -156,3 +156,23 @@ def test_unknown_and_malformed_ids(client):
     assert client.get(f"{URL}/{'0' * 64}/download").status_code == 404
     assert client.get(f"{URL}/xyz").status_code == 422
     assert client.get(URL).json() == {"items": [], "total": 0, "limit": 100, "offset": 0}
+
+
+def test_chunks_go_through_the_job_engine_map(client, monkeypatch):
+    """Grid points are handed to app.services.jobs.parallel_map in chunks (Dask workers in a Dask job)."""
+    from app.services import jobs
+
+    calls = []
+    real = jobs.parallel_map
+
+    def recording(fn, items, *, progress=None):
+        items = list(items)
+        calls.append(len(items))
+        return real(fn, items, progress=progress)
+
+    monkeypatch.setattr(jobs, "parallel_map", recording)
+    body = {**GRID, "speeds_kmh": [30, 60, 90],
+            "grid": [{"parameter": "castor_trail_m", "start": 0.01, "stop": 0.05, "num": 5},
+                     {"parameter": "steer_damping_Nms_per_rad", "start": 5, "stop": 35, "num": 4}]}
+    res = _run(client, body)
+    assert len(res["grid"]["points"]) == 20 and calls == [2]              # 16 points per chunk
