@@ -98,8 +98,12 @@ def test_vehicle_form_shows_the_api_422_next_to_the_field_and_stores_a_vehicle(d
     trail = page.locator("#param-castor_trail_m")
     trail.wait_for()
     assert trail.input_value() == "0.029"
-    # angles at the edge in degrees: Table 4's 0.1442 rad
-    assert float(page.input_value("#param-caster_angle_rad")) == pytest.approx(8.262, abs=1e-3)
+    # angles at the edge in degrees, with the digits the stored radians carry: Table 4's 0.1442 rad is
+    # "8.262" (it read "8.26205140579")
+    assert page.input_value("#param-caster_angle_rad") == "8.262"
+    # each value's source (the paper's table or equation) is a column of the form
+    assert "Table 1" in page.inner_text("tr[data-path='castor_trail_m'] td.src")
+    assert page.locator("table.params thead th", has_text="source").count() >= 1
     trail.fill("0.9")
     page.click("#vehicle-check")
     error = page.locator("tr[data-path='castor_trail_m'] .field-error")
@@ -108,6 +112,17 @@ def test_vehicle_form_shows_the_api_422_next_to_the_field_and_stores_a_vehicle(d
     assert "marked fields" in dash.text("#vehicle-msg")
     assert page.locator(".field-error").count() == 1
     dash.shot("vehicle")
+
+    # another vehicle: the previous one's error leaves the screen; back again, the form is clean
+    dash.choose("preset:ttw_ct46")
+    page.wait_for_function("document.querySelectorAll('.field-error').length === 0")
+    assert page.locator("#vehicle-msg").is_hidden()
+    dash.choose("preset:ttw_ct29")
+    page.wait_for_function("document.querySelector('#param-castor_trail_m') && "
+                           "document.querySelector('#param-castor_trail_m').value === '0.029'")
+    trail.fill("0.9")
+    page.click("#vehicle-check")
+    error.wait_for()
 
     # the edit reaches the other views: a 422 there points back to the vehicle's field
     dash.go("root-locus")
@@ -124,3 +139,23 @@ def test_vehicle_form_shows_the_api_422_next_to_the_field_and_stores_a_vehicle(d
     stored = [v for v in dash.server.api("GET", "/vehicles")["items"] if v["name"] == "CT29 with a 46 mm trail"]
     assert len(stored) == 1 and stored[0]["parameters"]["castor_trail_m"] == pytest.approx(0.046)
     assert page.eval_on_selector("#vehicle-select", "s => s.value") == f"vehicle:{stored[0]['id']}"
+
+
+def test_number_formatting_and_mode_names(dash):
+    """The one formatter of the dashboard (app/static/js/ui.js) and the human mode names (plots.js)."""
+    dash.open(None, preset=None)
+    out = dash.page.evaluate("""async () => {
+      const ui = await import('/static/js/ui.js');
+      const plots = await import('/static/js/plots.js');
+      return {
+        pm: [ui.pm(2.1, 5e-4), ui.pm(11.0, 0.021), ui.pm(21690, 62), ui.pm(-0.109, 0.02), ui.pm(1.4, null), ui.pm(7.596, 0.008)],
+        fmt: [ui.fmt(8.26205140579), ui.fmt(0.0005), ui.fmt(123456), ui.fmt(null), ui.fmt(30.000000000000004)],
+        conv: [ui.fmtConverted(0.1442, 180 / Math.PI), ui.fmtConverted(0.14420000000000002, 180 / Math.PI)],
+        names: ['weave', 'y_mode', 'neutral_psi', 'phi_oscillation_2', 'front_torsion', 'castor'].map(plots.modeName),
+      };
+    }""")
+    assert out["pm"] == ["2.1000 ± 0.0005", "11.000 ± 0.021", "21690 ± 60", "-0.109 ± 0.020", "1.4", "7.596 ± 0.008"]
+    assert out["fmt"] == ["8.262", "5e-4", "1.235e5", "–", "30"]
+    assert out["conv"] == ["8.262", "8.26205"]
+    assert out["names"] == ["weave", "lateral (y) real mode", "neutral: yaw (psi)", "roll (phi) oscillation 2",
+                            "front-frame torsion", "castor (real steer mode)"]
