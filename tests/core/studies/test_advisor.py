@@ -76,3 +76,32 @@ def test_bad_requests_name_the_field(low_damping):
     with pytest.raises(ValueError, match="modes\\[0\\]: no mode 'shimmy'"):
         advise(low_damping, [DesignVariable("steer_damping_Nms_per_rad", 0.0, 40.0)],
                Target(("shimmy",), V, min_decay_rate_per_s=1.0))
+
+
+@pytest.mark.slow
+def test_two_parameter_advice_is_not_beaten_by_a_grid_search():
+    """ttw_ct46 misses Re <= -1 1/s (weave at 20 km/h). Independent check of the SLSQP answer: no
+    point of a 0.5 mm x 0.5 N m s/rad grid that meets the target (tracked sweeps) is cheaper than the
+    advice by more than the grid's own resolution. About 15 s on 2 loaded cores (slow set)."""
+    p = get_preset("ttw_ct46")
+    model = build_model(p.model, p.params)
+    v = tuple(np.arange(20.0, 121.0, 5.0) / 3.6)
+    variables = [DesignVariable("castor_trail_m", 0.005, 0.06, 1000.0),
+                 DesignVariable("steer_damping_Nms_per_rad", 0.0, 40.0, 1.0)]
+    a = advise(model, variables, Target(("weave", "wobble"), v, min_decay_rate_per_s=1.0), n_starts=4)
+    assert a.feasible and a.cost > 0
+    trail_mm = np.arange(30.0, 46.01, 0.5)
+    damping = np.arange(0.0, 20.01, 0.5)
+    best = np.inf
+    for t in trail_mm:
+        for c in damping:
+            cost = np.hypot(t - 46.0, c - 17.0)
+            if cost >= best or cost >= a.cost + 1.0:
+                continue
+            m = model.with_params(p.params.with_overrides(castor_trail_m=t / 1000, steer_damping_Nms_per_rad=c))
+            sw = eigen_sweep(m, np.asarray(v), critical_speeds=False)
+            worst = max(np.max(np.maximum(sw.mode(l).eigenvalues.real, sw.mode(l).partner.real)) for l in ("weave", "wobble"))
+            if worst <= -1.0:
+                best = cost
+    resolution = np.hypot(0.5, 0.5)
+    assert best >= a.cost - resolution, (best, a.cost, a.values)
