@@ -8,14 +8,14 @@ the OpenAPI schema. plotly.js is served from the installed ``plotly`` Python pac
 from __future__ import annotations
 
 from functools import lru_cache
-from importlib.util import find_spec
 from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Path as PathParam
 from fastapi.responses import FileResponse, HTMLResponse
 
-from ...services.results import package_version
+from ...services.reports import plotly_bundle
+from ...services.tasks import package_version
 from ..router import API_PREFIX
 
 STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
@@ -28,16 +28,6 @@ MEDIA_TYPES = {".js": "text/javascript; charset=utf-8", ".css": "text/css; chars
                ".svg": "image/svg+xml", ".png": "image/png", ".ico": "image/x-icon"}
 
 router = APIRouter(include_in_schema=False)
-
-
-@lru_cache(maxsize=1)
-def plotly_bundle() -> Path | None:
-    """Path of ``plotly.min.js`` inside the installed plotly package (None without plotly)."""
-    spec = find_spec("plotly")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    path = Path(next(iter(spec.submodule_search_locations))) / "package_data" / "plotly.min.js"
-    return path if path.is_file() else None
 
 
 @lru_cache(maxsize=1)
