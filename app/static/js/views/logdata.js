@@ -1,7 +1,7 @@
 // Stored track logs, shared by the time-history, logs and validation views.
 
 import { get } from "../api.js";
-import { el } from "../ui.js";
+import { el, fmt } from "../ui.js";
 
 const data = new Map();
 export const logsBus = new EventTarget();
@@ -33,7 +33,7 @@ export function changed() {
 export function fillLogSelect(select, logs, { none = "none" } = {}) {
   const keep = select.value;
   select.replaceChildren(el("option", { value: "", text: none }),
-    ...logs.map((l) => el("option", { value: String(l.id), text: `#${l.id} ${l.name} – ${l.speed_kmh} km/h` })));
+    ...logs.map((l) => el("option", { value: String(l.id), text: `#${l.id} ${l.name} – ${fmt(l.speed_kmh, 4)} km/h` })));
   if (logs.some((l) => String(l.id) === keep)) select.value = keep;
 }
 

@@ -136,7 +136,7 @@ async function upload(allowDuplicate = false) {
     const log = await call("POST", "/logs", { form });
     showDetected(log);
     message(box, "ok", `Stored log #${log.id} “${log.name}”: ${log.summary.n_samples} samples at ${fmt(log.summary.sample_rate_hz)} Hz, `
-      + `${log.speed_kmh} km/h${log.summary.impulse ? `, hit at ${fmt(log.summary.impulse.time_s)} s` : ""}.`
+      + `${fmt(log.speed_kmh, 4)} km/h${log.summary.impulse ? `, hit at ${fmt(log.summary.impulse.time_s)} s` : ""}.`
       + (log.summary.notes.length ? `\n${log.summary.notes.join("\n")}` : ""));
     $("#log-file").value = "";
     $("#log-name").placeholder = "from the file";
@@ -243,7 +243,7 @@ function renderFit() {
   const resH = 0.22;
   const h = (1 - resH - gap * n) / n;
   const lay = layout({
-    title: { text: `Eq. 9 fit – ${log.name} (${log.speed_kmh} km/h), R² ${fmt(fit.r_squared, 4)}<br>`
+    title: { text: `Eq. 9 fit – ${log.name} (${fmt(log.speed_kmh, 4)} km/h), R² ${fmt(fit.r_squared, 4)}<br>`
       + "<span style='font-size:11px;color:#555'>grey: measured · orange: Eq. 9 fit over its window (shaded) · residual: δ teal, φl magenta</span>",
       font: { size: 13 } },
     xaxis: axis("Time [s]", { anchor: `y${n + 1}` }),
@@ -275,7 +275,7 @@ function renderFit() {
     el("span", {}, el("span", { class: "swatch", style: `background:${match[i] ? modeColour(match[i].label) : "#111"}` }),
        `${i + 1}${m.resolved === false ? "?" : ""}`),
     pm(m.frequency_hz, m.frequency_hz_se, 4, 1), fmt(m.damping_ratio, 3), pm(m.real_part_per_s ?? -m.decay_rate_per_s, m.real_part_per_s_se ?? m.decay_rate_per_s_se, 4, 1),
-    el("span", { title: match[i] ? `model ${modeName(match[i].label)} at ${log.speed_kmh} km/h: ${fmt(match[i].frequency_hz, 4)} Hz, Re ${fmt(match[i].re, 4)} 1/s` : "" },
+    el("span", { title: match[i] ? `model ${modeName(match[i].label)} at ${fmt(log.speed_kmh, 4)} km/h: ${fmt(match[i].frequency_hz, 4)} Hz, Re ${fmt(match[i].re, 4)} 1/s` : "" },
        match[i] ? modeName(match[i].label) : "–"),
   ]);
   $("#fit-modes").replaceChildren(table(["#", "f [Hz]", "ζ", "Re [1/s]", "≈ model"], rows,
@@ -297,7 +297,7 @@ function renderPoles() {
       const z = m.eigenvalues[k];
       const mag = Math.hypot(z.re, z.im);
       traces.push({
-        type: "scatter", mode: "markers", x: [z.re], y: [Math.abs(z.im) / (2 * Math.PI)], name: `${modeName(m.label)} model at ${log.speed_kmh} km/h`,
+        type: "scatter", mode: "markers", x: [z.re], y: [Math.abs(z.im) / (2 * Math.PI)], name: `${modeName(m.label)} model at ${fmt(log.speed_kmh, 4)} km/h`,
         marker: { symbol: "circle-open", size: 14, color: modeColour(m.label), line: { width: 2.5 } },
         customdata: [[log.speed_kmh, modeName(m.label), mag ? -z.re / mag : null]],
         hovertemplate: "model <b>%{customdata[1]}</b> at %{customdata[0]} km/h<br>Re %{x:.3f} 1/s<br>f %{y:.3f} Hz<br>ζ %{customdata[2]:.3f}<extra></extra>",
@@ -318,7 +318,7 @@ function renderPoles() {
       meta: { source: "fit", mode: match[i] ? match[i].label : null },
     });
   });
-  const lay = rootLocusLayout(`Poles at ${log.speed_kmh} km/h: Eq. 9 fit (stars, ± 1 s.e.) vs ${spec.name} (rings; faint: its locus `
+  const lay = rootLocusLayout(`Poles at ${fmt(log.speed_kmh, 4)} km/h: Eq. 9 fit (stars, ± 1 s.e.) vs ${spec.name} (rings; faint: its locus `
     + `10–${Math.max(120, log.speed_kmh + 10)} km/h)`, traces);
   // zoom on the poles at this speed (the locus reaches far to the left at low speed)
   const xs = traces.filter((t) => t.meta && (t.meta.source === "fit" || t.meta.source === "model-at-speed")).flatMap((t) => t.x);

@@ -145,7 +145,7 @@ function render(sim, log) {
     }
   });
   const lay = layout({
-    title: { text: `Steering impulse – ${label()} at ${sim.speed_kmh} km/h${log ? ` vs ${log.name}` : ""}`, font: { size: 13 } },
+    title: { text: `Steering impulse – ${label()} at ${fmt(sim.speed_kmh, 4)} km/h${log ? ` vs ${log.name}` : ""}`, font: { size: 13 } },
     xaxis: axis("Time [s]", { anchor: "y2" }),
     yaxis3: axis("Torque [N m]", { domain: [0.8, 1], anchor: "x" }),
     yaxis: axis("δ steer [deg]", { domain: [0.42, 0.76], anchor: "x" }),

@@ -62,7 +62,7 @@ async function refreshVehicleLogs() {
   }
   vehicleLogs = await listLogs({ vehicle_id: id });
   node.replaceChildren(...(vehicleLogs.length ? vehicleLogs.map((l) => el("label", {},
-    el("input", { type: "checkbox", value: String(l.id), checked: true }), ` #${l.id} ${l.name} (${l.speed_kmh} km/h)`))
+    el("input", { type: "checkbox", value: String(l.id), checked: true }), ` #${l.id} ${l.name} (${fmt(l.speed_kmh, 4)} km/h)`))
     : [el("span", { class: "hint", text: "This vehicle has no logs: load a study or upload logs (Logs view, “attach”)." })]));
 }
 
