@@ -1,4 +1,5 @@
-"""Eigen-sweep benchmark (issue 2): 1000 speeds for each model.
+"""Eigen-sweep benchmark (issue 2): 1000 speeds for each model (the multibody model: the paper's
+5-120 km/h at 1 km/h, issue 15).
 
 Prints microseconds per speed for
 * ``floor``: the model's state matrices for all speeds built at once + one batched
@@ -97,6 +98,8 @@ def main() -> None:
     cases = {
         "sharp71_equivalent (ttw_ct29), 15-120 km/h": ("ttw_ct29", np.linspace(15, 120, N_SPEEDS) / 3.6),
         "whipple_benchmark, 0.5-10 m/s": ("meijaard2007_benchmark", np.linspace(0.5, 10.0, N_SPEEDS)),
+        # issue 15: the paper's range at 1 km/h (116 speeds, 33 states), target within 3x the floor
+        "ttw_multibody (ttw16_ct29), 5-120 km/h, 1 km/h": ("ttw16_ct29", np.arange(5.0, 120.5, 1.0) / 3.6),
     }
     for title, (preset, v) in cases.items():
         p = get_preset(preset)
@@ -105,18 +108,18 @@ def main() -> None:
         t_floor = best_of(lambda: floor(model, v))
         t_sweep = best_of(lambda: eigen_sweep(model, v))
         t_loop = best_of(lambda: scipy_loop(model, v), 3)
-        rows.append((title, "floor (batched state matrices + numpy.linalg.eig)", t_floor, t_floor))
-        rows.append((title, "ttw eigen_sweep (tracking, labels, critical speeds)", t_sweep, t_floor))
-        rows.append((title, "per-speed scipy.linalg.eig loop", t_loop, t_floor))
+        rows.append((title, "floor (batched state matrices + numpy.linalg.eig)", t_floor, t_floor, v.size))
+        rows.append((title, "ttw eigen_sweep (tracking, labels, critical speeds)", t_sweep, t_floor, v.size))
+        rows.append((title, "per-speed scipy.linalg.eig loop", t_loop, t_floor, v.size))
         if preset == "meijaard2007_benchmark":
             t_bp, why = bicycleparameters_time(v)
             if t_bp is None:
                 print(f"BicycleParameters: {why}")
             else:
-                rows.append((title, "BicycleParameters Bicycle.eig + sort_modes", t_bp, t_floor))
-    print(f"{'case':46s} {'method':55s} {'us/speed':>9s} {'x floor':>8s}")
-    for title, method, t, tf in rows:
-        print(f"{title:46s} {method:55s} {t / N_SPEEDS * 1e6:9.2f} {t / tf:8.2f}")
+                rows.append((title, "BicycleParameters Bicycle.eig + sort_modes", t_bp, t_floor, v.size))
+    print(f"{'case':48s} {'method':55s} {'us/speed':>9s} {'x floor':>8s}")
+    for title, method, t, tf, ns in rows:
+        print(f"{title:48s} {method:55s} {t / ns * 1e6:9.2f} {t / tf:8.2f}")
 
 
 if __name__ == "__main__":

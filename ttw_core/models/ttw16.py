@@ -31,6 +31,7 @@ nonlinear right-hand side in the tests).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, ClassVar, Sequence
 
@@ -39,6 +40,14 @@ import numpy as np
 from ..params.ttw16 import TTW16Parameters
 from .base import Model, ModeFeatures, NonlinearSystem
 from .ttw16_assembly import Elements, MultibodySystem, TyreSet
+
+@dataclass(frozen=True)
+class SplitNonlinearSystem(NonlinearSystem):
+    """A :class:`NonlinearSystem` with its exact linearisation ``linear_split = (A, B)`` at the
+    operating point (x = 0, u = 0): ``rhs(t, x, u) = A x + B u + O(|x, u|^2)``."""
+
+    linear_split: tuple[np.ndarray, np.ndarray] | None = None
+
 
 DOFS = ("y", "z", "psi", "theta", "phi", "front_twist", "front_lateral", "tilt_lever", "delta",
         "front_left_z", "front_right_z", "rear_z", "front_left_spin", "front_right_spin", "rear_spin")
@@ -208,12 +217,14 @@ class TTWMultibody(Model):
         """Full nonlinear kinematics, Magic-Formula tyres, radial tyre springs, lag states, at speed V.
 
         ``jacobian`` is the analytic linearisation at straight running (constant), which implicit
-        integrators use for their Newton iterations; it is exact at small amplitude.
+        integrators use for their Newton iterations; it is exact at small amplitude. The same
+        linearisation is ``linear_split``, with which :func:`ttw_core.simulation.nonlinear.simulate_split`
+        integrates the stiff linear part exactly and the nonlinear remainder on a coarse step.
         """
         V = float(self.check_speeds([speed_mps], name="speed_mps")[0])
         sysm = self.system
         rhs0 = sysm.rhs_factory(V, saturating)
-        A, _ = sysm.state_matrices(np.array([V]))
+        A, B = sysm.state_matrices(np.array([V]))
         J = A[0]
         names = self.state_names
         idx = {n: names.index(n) for n in ("delta", "phi", "psi_dot", "y_dot")}
@@ -225,8 +236,9 @@ class TTWMultibody(Model):
             return {"steer_angle": xs[idx["delta"]], "roll_angle": xs[idx["phi"]], "tilt_lever_angle": lever,
                     "yaw_rate": xs[idx["psi_dot"]], "lateral_velocity": xs[idx["y_dot"]]}
 
-        return NonlinearSystem(V, names, self.state_units, self.input_names, rhs0, outputs,
-                               jacobian=lambda t, x, u: J, initial_state=np.zeros(len(names)))
+        return SplitNonlinearSystem(V, names, self.state_units, self.input_names, rhs0, outputs,
+                                    jacobian=lambda t, x, u: J, initial_state=np.zeros(len(names)),
+                                    linear_split=(J, B[0]))
 
     # -- labels ---------------------------------------------------------------------------------------
     def label_modes(self, features: Sequence[ModeFeatures]) -> list[str | None]:

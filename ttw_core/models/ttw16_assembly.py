@@ -178,17 +178,19 @@ class MultibodySystem:
         Fq = f_q + WL_q + W0[None] @ dL_q + E.Kq[None][:, :, gq]
         Fu = f_u + W0[None] @ dL_u + E.Cu[None]
         Fa = W0[None] @ dL_a
-        Minv = np.linalg.inv(M0)
         k = self.keep
         nk = k.size
+        # a locked coordinate is a holonomic constraint q = 0: its equation (which would carry the
+        # reaction) is dropped and the kept equations are solved with the kept block of M, as in rhs
+        Minv = np.linalg.inv(M0[np.ix_(k, k)])
         N = 2 * nk + nl
         A = np.zeros((s, N, N)); B = np.zeros((s, N, E.Bu.shape[1]))
         A[:, :nk, nk:2 * nk] = np.eye(nk)
         Aq = np.zeros((s, nu, nu)); Aq[:, :, gq] = Fq
-        A[:, nk:2 * nk, :nk] = (Minv[None] @ Aq)[:, k][:, :, k]
-        A[:, nk:2 * nk, nk:2 * nk] = (Minv[None] @ Fu)[:, k][:, :, k]
-        A[:, nk:2 * nk, 2 * nk:] = (Minv[None] @ Fa)[:, k]
-        B[:, nk:2 * nk, :] = (Minv @ E.Bu)[k][None]
+        A[:, nk:2 * nk, :nk] = Minv[None] @ Aq[:, k][:, :, k]
+        A[:, nk:2 * nk, nk:2 * nk] = Minv[None] @ Fu[:, k][:, :, k]
+        A[:, nk:2 * nk, 2 * nk:] = Minv[None] @ Fa[:, k]
+        B[:, nk:2 * nk, :] = (Minv @ E.Bu[k])[None]
         if nl:
             sig = T.relaxation_length_m[self.lagged]
             rate = v[:, None] / sig[None]                            # (s, nl)

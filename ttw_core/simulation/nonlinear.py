@@ -15,6 +15,28 @@ computed up to then.
 Default integrator: LSODA (switches between Adams and BDF). The exact tyre-lag
 states make the equations stiff (time constants sigma/V ~ 1.4 ms at 65 km/h),
 where the explicit Runge-Kutta methods need ~10x more right-hand-side calls.
+
+Linear-split integrator. A system that carries its exact linearisation at the
+operating point (``system.linear_split = (A, B)``, e.g. the 16-DOF multibody
+model, whose tyre, suspension and lever roots reach -9e5 1/s and whose
+right-hand side costs ~0.4 ms in interpreted code) is integrated by
+:func:`simulate_split` instead: ``x = x_lin + y``, where ``x_lin`` is the exact
+sampled response of ``x' = A x + B u`` (the linear path, :mod:`.linear`) and
+``y' = A y + r(x)`` carries the nonlinear remainder ``r(x) = f(x, u) - A x - B u``.
+The remainder is evaluated once per coarse step of ``H = K h`` (``K`` a power of
+two up to :data:`SPLIT_MAX_COARSE_SAMPLES` samples, chosen step by step) and
+taken as linear in time across it (first-order-hold exponential integrator,
+predictor-corrector in PEC form: the predictor extrapolates the remainder
+linearly from the last node's slope); the stiff linear part is integrated
+exactly, so the step is limited by how fast the remainder changes, not by the
+stiff roots. The samples inside a coarse step follow from the same exact
+propagators. Error control: the corrector's change of the node state divided by
+:data:`MILNE`, scaled by ``atol + rtol`` times the largest ``|x|`` of the state
+so far, in the RMS norm over the states (solve_ivp's norm); a step where it
+exceeds 1 is repeated with half the coarse step, down to one sample, from where
+``solve_ivp`` (LSODA) finishes the run. The tests and the README compare it with
+LSODA and Radau at rtol 1e-9 to 1e-10 (an explicit reference such as DOP853
+cannot run these equations: the lever root limits its step to ~4 us).
 """
 
 from __future__ import annotations
@@ -27,6 +49,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..models.base import NonlinearSystem
+from .linear import discretise, expm, propagate
+
+#: Longest coarse step of the linear-split integrator, in samples (64 ms at 1 kHz).
+SPLIT_MAX_COARSE_SAMPLES = 64
+#: Milne's device: the local error of the corrected step is about the corrector's change / MILNE
+#: (linear extrapolation of the remainder, error H^2 r''; linear interpolation, H^2 r''/12 over
+#: the step: (1/2) / (1/2 + 1/12) ... ~ 1/7 of the predictor's error in y for the slow states).
+MILNE = 7.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +131,12 @@ def simulate_nonlinear(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarra
     rtol, atol : integrator tolerances.
     solver : any ``solve_ivp`` method name.
     """
+    split = getattr(system, "linear_split", None)
+    if split is not None and time_s.size > 2:
+        run = simulate_split(system, split[0], split[1], time_s, u, x0, hold=hold, input_index=input_index,
+                             roll_index=roll_index, roll_limit_rad=roll_limit_rad, rtol=rtol, atol=atol)
+        if run is not None:
+            return run
     n = x0.size
     N = time_s.size
     m_in = len(system.input_names)
@@ -154,3 +190,152 @@ def simulate_nonlinear(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarra
             return NonlinearRun(X[:, :i0 + max(k, 1)], i0 + max(k, 1), t_fail, "failure", str(sol.message))
         x = sol.y[:, -1].copy()
     return NonlinearRun(X, N, None, None, None)
+
+
+
+def _split_propagators(A: np.ndarray, h: float, kmax: int) -> np.ndarray:
+    """``P[j-1] = [E_j, F1_j, F2_j]`` (kmax, n, 3n) at t = j h, j = 1..kmax.
+
+    ``exp(t [[A, I, 0], [0, 0, I], [0, 0, 0]]) = [[E(t), F1(t), F2(t)], ...]``, i.e. ``E = e^{At}``,
+    ``F1 = int_0^t e^{As} ds``, ``F2 = int_0^t e^{As} (t - s) ds``: the response of ``y' = A y + r(t)``
+    to ``r`` linear from ``r0`` (t = 0) to ``r1`` (t = H) is ``E y0 + F1 r0 + F2 (r1 - r0) / H``.
+    """
+    n = A.shape[0]
+    M = np.zeros((3 * n, 3 * n))
+    M[:n, :n] = A * h
+    M[:n, n:2 * n] = np.eye(n) * h
+    M[n:2 * n, 2 * n:] = np.eye(n) * h
+    Phi = expm(M)
+    P = np.empty((kmax, n, 3 * n))
+    P[0] = Phi[:n]
+    for j in range(1, kmax):                             # top rows only: Phi^(j+1)[:n] = Phi^j[:n] Phi
+        P[j] = P[j - 1] @ Phi
+    return P
+
+
+def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s: np.ndarray, u: np.ndarray,
+                   x0: np.ndarray, *, hold: str, input_index: int, roll_index: int | None, roll_limit_rad: float,
+                   rtol: float, atol: float, max_coarse_samples: int = SPLIT_MAX_COARSE_SAMPLES,
+                   first_coarse_samples: int = 1) -> NonlinearRun | None:
+    """The linear-split integration of ``system`` (module docstring); None if the error control fails.
+
+    The coarse step is K samples, K a power of two up to ``max_coarse_samples``, chosen step by
+    step: the corrector's change of the node state over :data:`MILNE` is the error estimate, scaled per state by
+    ``atol + rtol * s_i`` with ``s_i`` the largest |x_i| so far (of the run and of its linear part
+    over the whole record); a step above 1 is repeated with half of K, K is doubled after a step
+    below 1/8 (the local error of this second-order method scales with H^3). From a step rejected at
+    K = 1 on (strong nonlinearity: saturating tyres with a locked lever, a capsize towards 1 rad)
+    the run is finished by solve_ivp (LSODA); a non-finite estimate returns None (the caller then
+    runs solve_ivp from the start).
+
+    Parameters
+    ----------
+    A : (n, n) [1/s], B : (n, m) the exact linearisation ``x' = A x + B w`` of ``system.rhs``.
+    Other parameters as :func:`simulate_nonlinear` (the roll is read from ``system.outputs`` when
+    ``roll_index`` is None).
+    """
+    N = time_s.size
+    n = x0.size
+    h = float(time_s[1] - time_s[0])
+    m_in = len(system.input_names)
+    kmax = 1 << max(0, int(max_coarse_samples).bit_length() - 1)     # a power of two
+    b = B[:, input_index]
+    Phi, b_xi, d = discretise(A, b, h, hold)
+    with np.errstate(over="ignore", invalid="ignore"):
+        Xl = propagate(Phi, b_xi, np.asarray(x0, float) - d * u[0], u) + d[:, None] * u[None, :]
+    P = _split_propagators(A, h, kmax)                   # (kmax, n, 3n)
+    w = np.zeros(m_in)
+    rhs = system.rhs
+    t0 = float(time_s[0])
+    uu = u.tolist()
+
+    def remainder(k: int, x: np.ndarray) -> np.ndarray:
+        w[input_index] = uu[k]
+        return rhs(t0 + k * h, x, w) - A @ x - B @ w
+
+    X = np.empty((n, N))
+    X[:, 0] = x0
+    scale = np.max(np.abs(Xl), axis=1)
+    scale = np.where(np.isfinite(scale), scale, 0.0)
+    y = np.zeros(n)
+    r_n = remainder(0, Xl[:, 0])
+    slope = np.zeros(n)                                  # dr/dt of the last step, for the predictor
+    lim = roll_limit_rad
+    k0 = 0
+    K = max(1, min(kmax, int(first_coarse_samples)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        while k0 < N - 1:
+            K = min(K, N - 1 - k0)
+            H = K * h
+            Pk = P[K - 1]
+            E, F1, F2 = Pk[:, :n], Pk[:, n:2 * n], Pk[:, 2 * n:]
+            k1 = k0 + K
+            r_p = r_n + slope * H
+            base = E @ y + F1 @ r_n
+            y_p = base + F2 @ (r_p - r_n) / H
+            x_p = Xl[:, k1] + y_p
+            if not np.isfinite(x_p).all() or (roll_index is not None and abs(x_p[roll_index]) > lim):
+                r_c = r_p                                # the samples below find where exactly
+                est = 0.0
+            else:
+                r_c = remainder(k1, x_p)
+                corr = F2 @ (r_c - r_p) / H
+                e = corr / (atol + rtol * np.maximum(scale, np.abs(x_p)))
+                est = math.sqrt(float(e @ e) / n) / MILNE        # RMS norm, as solve_ivp's
+                if not math.isfinite(est):
+                    return None
+                if est > 1.0 and K > 1:
+                    K //= 2
+                    continue
+                if est > 1.0:                    # one sample is still too long: solve_ivp from here on
+                    return _hand_over(system, time_s, u, X, k0, hold, input_index, roll_index, roll_limit_rad,
+                                      rtol, atol)
+            dr = (r_c - r_n) / H
+            # the samples of this step: E_j y + F1_j r_n + F2_j dr, j = 1..K
+            Z = np.concatenate([y, r_n, dr])
+            X[:, k0 + 1:k1 + 1] = Xl[:, k0 + 1:k1 + 1] + (P[:K] @ Z).T
+            seg = X[:, k0 + 1:k1 + 1]
+            bad = ~np.isfinite(seg).all(axis=0)
+            roll = seg[roll_index] if roll_index is not None else \
+                np.asarray(system.outputs(seg)["roll_angle"], float).reshape(-1)
+            over = np.abs(roll) > lim
+            if bad.any() or over.any():
+                j_over = int(np.argmax(over)) if over.any() else K
+                j_bad = int(np.argmax(bad)) if bad.any() else K
+                if j_over <= j_bad:
+                    k = k0 + 1 + j_over
+                    prev = X[roll_index, k - 1] if roll_index is not None else \
+                        float(np.asarray(system.outputs(X[:, k - 1:k])["roll_angle"]).ravel()[0])
+                    r0_, r1_ = abs(prev), abs(roll[j_over])
+                    t_cross = float(time_s[k - 1] + (lim - r0_) / (r1_ - r0_) * h)
+                    return NonlinearRun(X[:, :k], k, t_cross, "capsize", None)
+                k = k0 + 1 + j_bad
+                return NonlinearRun(X[:, :k], k, float(time_s[k]), "failure", "the state is no longer finite")
+            scale = np.maximum(scale, np.max(np.abs(seg), axis=1))
+            y = E @ y + F1 @ r_n + F2 @ dr
+            slope = dr
+            r_n = r_c
+            k0 = k1
+            if est < 0.125 and 2 * K <= kmax:
+                K *= 2
+    return NonlinearRun(X, N, None, None, None)
+
+
+
+def _hand_over(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarray, X: np.ndarray, k0: int, hold: str,
+               input_index: int, roll_index: int | None, roll_limit_rad: float, rtol: float,
+               atol: float) -> NonlinearRun:
+    """The run from sample k0 on by solve_ivp (LSODA), joined to the samples before it."""
+    import dataclasses
+
+    plain = dataclasses.replace(system, linear_split=None)
+
+    def roll_fn(x):
+        return float(np.asarray(plain.outputs(x[:, None])["roll_angle"]).ravel()[0])
+
+    rest = simulate_nonlinear(plain, time_s[k0:], u[k0:], X[:, k0].copy(), hold=hold, input_index=input_index,
+                              roll_index=roll_index, roll_fn=roll_fn, roll_limit_rad=roll_limit_rad,
+                              rtol=rtol, atol=atol)
+    k = k0 + rest.n_samples
+    X[:, k0:k] = rest.x
+    return NonlinearRun(X[:, :k], k, rest.stop_time_s, rest.kind, rest.message)

@@ -61,13 +61,17 @@ def test_static_equilibrium_matches_table1_axle_loads(model):
     assert_allclose(Fz0, [front / 2, front / 2, rear], rtol=1e-9)
 
 
-def test_analytic_jacobian_matches_finite_differences(model):
+@pytest.mark.parametrize("mode", ["free", "locked", "actuated"])
+def test_analytic_jacobian_matches_finite_differences(model, mode):
+    # locked: the kept equations are solved with the kept block of M (the locked row carries the
+    # reaction); rows of the full inverse instead were 0.27 of the largest entry off (fixed)
+    model = TTWMultibody(model.params.with_overrides(tilt_lever_mode=mode))
     V = 15.0
     A = model.state_matrices([V])[0][0]
     rhs = model.nonlinear_system(V).rhs
     n = A.shape[0]
     J = np.zeros_like(A)
-    u = np.zeros(1)
+    u = np.zeros(len(model.input_names))
     for j in range(n):
         h = 1e-6
         e = np.zeros(n); e[j] = h

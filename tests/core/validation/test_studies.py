@@ -20,10 +20,22 @@ def test_generator_reproduces_the_shipped_logs(name):
     _check_generated(name, S.STUDIES[name])
 
 
-@pytest.mark.parametrize("name", sorted(SLOW_TRUTHS))
-def test_generator_reproduces_the_first_log_of_a_slow_truth(name):
-    spec = S.STUDIES[name]
-    _check_generated(name, dataclasses.replace(spec, speeds_kmh=spec.speeds_kmh[:1]))
+def test_multibody_truth_is_the_nonlinear_multibody_model():
+    """The smaller version of the slow regeneration: the truth path of ``multibody_truth`` (Radau on
+    the nonlinear 16-DOF equations, continuous pulse) over 0.4 s against the linear multibody model
+    (exact FOH recursion at 10 kHz): equal to 0.5 % of the peaks at a 20 N m hit, not equal."""
+    from ttw_core.simulation import HalfSinePulse, simulate
+
+    spec = S.STUDIES["multibody_truth"]
+    model = S.truth_model(spec)
+    assert model.name == "ttw_multibody" and S.vehicle_model(spec).name == "sharp71_equivalent"
+    t = np.arange(-1000, 4001) / 1e4
+    truth = S._truth_response(model, 65 / 3.6, 20.0, 0.0, 0.05, t, None, True)
+    lin = simulate(model, 65 / 3.6, HalfSinePulse(20.0, 0.05), duration_s=0.4, pre_trigger_s=0.1, sample_rate_hz=1e4)
+    for ch in ("steer_angle", "tilt_lever_angle"):
+        peak = np.max(np.abs(lin.outputs[ch]))
+        diff = np.max(np.abs(truth[ch] - lin.outputs[ch])) / peak
+        assert 1e-7 < diff < 5e-3, (ch, diff)
 
 
 def _check_generated(name, spec):

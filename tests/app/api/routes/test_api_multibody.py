@@ -40,7 +40,7 @@ def test_catalogue_names_the_sixteen_coordinates(client):
     dofs = [d["name"] for d in r.json()["degrees_of_freedom"]]
     assert len(dofs) == 15          # Table 2's 16 less the longitudinal motion (constant speed)
     assert {"phi", "delta", "tilt_lever", "front_twist", "front_lateral", "rear_z"} <= set(dofs)
-    presets = {p["name"] for p in client.get(f"{API}/presets", params={"model": "ttw_multibody"}).json()}
+    presets = {p["name"] for p in client.get(f"{API}/presets", params={"model": "ttw_multibody"}).json()["items"]}
     assert presets == {"ttw16_ct15", "ttw16_ct29", "ttw16_ct46"}
 
 
