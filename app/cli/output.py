@@ -37,12 +37,14 @@ def fmt(x: Any, width: int = 10, digits: int = 4) -> str:
     '  0.1235'
     >>> fmt(None, 3)
     '  -'
+    >>> fmt(-0.0, 3)
+    '  0'
     """
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-".rjust(width)
     if isinstance(x, str):
         return x.rjust(width)
-    return f"{x:{width}.{digits}g}"
+    return f"{x + 0.0:{width}.{digits}g}"  # + 0.0: no "-0"
 
 
 def table(header: list[str], rows: list[list[Any]], *, left: int = 0, digits: int = 4) -> str:

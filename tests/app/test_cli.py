@@ -189,3 +189,12 @@ def test_db_upgrade(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "revision 0003 (head 0003)" in out
     assert (tmp_path / "d" / "ttw.sqlite3").exists()
+
+
+@pytest.mark.parametrize("module", ["app.cli.args", "app.cli.output", "app.cli.studies"])
+def test_cli_doctests(module):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0

@@ -122,7 +122,10 @@ export function phasorFigure(r, modes) {
 export function motion(mode, names, t) {
   const comps = coordinates(mode, names);
   const angles = comps.filter((c) => unitOf(c.state) === "rad/rad");
-  const scale = SKETCH_ANGLE_RAD / Math.max(...angles.map((c) => c.magnitude), 1e-300);
+  const biggestAngle = Math.max(0, ...angles.map((c) => c.magnitude));
+  // a mode without angles (a neutral lateral drift): 0.3 m for its largest displacement instead
+  const scale = biggestAngle > 1e-12 ? SKETCH_ANGLE_RAD / biggestAngle
+    : 0.3 / Math.max(1e-300, ...comps.map((c) => c.magnitude));
   const osc = Math.abs(mode.eigenvalue.im) > 1e-9;
   const out = {};
   for (const c of comps) {
