@@ -75,3 +75,12 @@ def test_report_of_a_vehicle_without_comparisons(client):
     assert r.status_code == 200
     assert "No comparison yet." in r.text and "No diagnosis yet." in r.text
     assert _data(r.text, "report-figures") == {}
+
+
+def test_report_formatting_doctests():
+    import doctest
+
+    from app.services import reports
+
+    result = doctest.testmod(reports)
+    assert result.attempted > 0 and result.failed == 0
