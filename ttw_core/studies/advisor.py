@@ -34,6 +34,7 @@ constraints ``c >= t``) to say how close the ranges allow.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Literal, Sequence
 
@@ -51,6 +52,8 @@ from .parameters import nominal_value, resolve_field
 INVALID_MARGIN = -1e3
 FD_STEP = 1e-4
 FEASIBLE_TOL = 1e-6
+#: Least time between two progress reports from inside a start [s].
+PROGRESS_INTERVAL_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,9 @@ class _Problem:
         self.x0 = np.array([nominal_value(model.params, n) for n in self.names])
         self.evaluations = 0
         self._cache: dict[bytes, np.ndarray] = {}
+        #: ``tick()`` after each sweep: reports progress (and lets a job be cancelled) at most every
+        #: PROGRESS_INTERVAL_S, so a long start is interruptible.
+        self.tick: Callable[[], None] = lambda: None
 
     def x_of(self, z: np.ndarray) -> np.ndarray:
         return self.lo + np.clip(z, 0.0, 1.0) * (self.hi - self.lo)
@@ -136,7 +142,9 @@ class _Problem:
         if m is None:
             return None
         self.evaluations += 1
-        return sweep_curves(eigen_sweep(m, v, critical_speeds=False), self.target.modes)
+        out = sweep_curves(eigen_sweep(m, v, critical_speeds=False), self.target.modes)
+        self.tick()
+        return out
 
     def margins_of(self, sig: np.ndarray, zeta: np.ndarray) -> np.ndarray:
         t = self.target
@@ -214,6 +222,16 @@ def advise(model: Model, variables: Sequence[DesignVariable], target: Target, *,
     """
     v = _check(model, variables, target)
     P = _Problem(model, variables, target, v)
+    done = [0.0]                       # fraction of the starts finished
+    if progress is not None:
+        last = [time.monotonic()]
+
+        def tick() -> None:
+            now = time.monotonic()
+            if now - last[0] >= PROGRESS_INTERVAL_S:
+                last[0] = now
+                progress(done[0])
+        P.tick = tick
     d = len(P.vars)
     fine = np.linspace(v[0], v[-1], 4 * (v.size - 1) + 1)
     nominal_margins = P.mode_margins(P.x0, fine)
@@ -248,8 +266,9 @@ def advise(model: Model, variables: Sequence[DesignVariable], target: Target, *,
         cost = P.cost(P.x_of(z))
         if worst >= -FEASIBLE_TOL and (best is None or cost < best[1]):
             best = (z, cost)
+        done[0] = 0.8 * (i + 1) / len(starts)
         if progress is not None:
-            progress(0.8 * (i + 1) / len(starts))
+            progress(done[0])
     if best is not None:
         x = P.x_of(best[0])
         margins = P.mode_margins(x, fine)

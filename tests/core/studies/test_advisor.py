@@ -105,3 +105,24 @@ def test_two_parameter_advice_is_not_beaten_by_a_grid_search():
                 best = cost
     resolution = np.hypot(0.5, 0.5)
     assert best >= a.cost - resolution, (best, a.cost, a.values)
+
+
+def test_progress_is_reported_inside_a_start_and_can_stop_it(low_damping, monkeypatch):
+    """A job's progress callback raises once the job is cancelled: the advisor stops at the next sweep."""
+    from ttw_core.studies import advisor
+
+    monkeypatch.setattr(advisor, "PROGRESS_INTERVAL_S", 0.0)
+    seen = []
+
+    class Cancelled(Exception):
+        pass
+
+    def progress(fraction):
+        seen.append(fraction)
+        if len(seen) == 5:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        advise(low_damping, [DesignVariable("steer_damping_Nms_per_rad", 0.0, 40.0, 1.0)],
+               Target(("wobble",), V, min_decay_rate_per_s=SIGMA_MIN), n_starts=3, progress=progress)
+    assert len(seen) == 5 and all(0.0 <= f <= 1.0 for f in seen)
