@@ -163,3 +163,47 @@ def test_generated_module_is_reproducible():
     root = Path(__file__).resolve().parents[3]
     run = subprocess.run([sys.executable, "tools/derive_ttw16.py", "--check"], cwd=root, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr[-2000:]
+
+
+#: Grids of the speed sweep (km/h): the labels must not depend on them (issue 15)
+GRIDS_KMH = {"0.5": np.arange(5.0, 120.01, 0.5), "1": np.arange(5.0, 120.01, 1.0),
+             "2.5": np.arange(5.0, 120.01, 2.5), "5": np.arange(5.0, 120.01, 5.0),
+             "irregular": np.unique(np.concatenate([np.arange(5.0, 120.01, 5.0),
+                                                    np.random.default_rng(1).uniform(5.0, 120.0, 60)]))}
+COMMON_KMH = np.arange(5.0, 120.01, 5.0)
+
+
+def _labelled(preset, grid):
+    from ttw_core.stability import eigen_sweep
+
+    sp = GRIDS_KMH[grid]
+    sweep = eigen_sweep(TTWMultibody(TTW16_PRESETS[preset].params), sp / 3.6)
+    at = [int(np.argmin(np.abs(sp - c))) for c in COMMON_KMH]
+    out = {}
+    for lab in FIG13:
+        e = np.asarray(sweep.mode(lab).eigenvalues)[at]
+        out[lab] = e.real + 1j * np.abs(e.imag)
+    return out
+
+
+@pytest.mark.parametrize("preset", sorted(TTW16_PRESETS))
+def test_fig13_labels_do_not_depend_on_the_speed_grid(preset):
+    """eigen_sweep (the service's path) on five grids over 5-120 km/h: every Fig. 13 label sits on
+    the same eigenvalue at the common speeds 5, 10, ..., 120 km/h, from 15 km/h up on every grid,
+    and over the whole range on the fine grids (0.5, 1 km/h) and the irregular one."""
+    ref = _labelled(preset, "1")
+    for grid in GRIDS_KMH:
+        got = _labelled(preset, grid)
+        low_ok = grid in ("0.5", "1", "irregular")
+        sel = np.ones(COMMON_KMH.size, bool) if low_ok else COMMON_KMH >= 15.0
+        for lab in FIG13:
+            assert_allclose(got[lab][sel], ref[lab][sel], rtol=1e-8, atol=1e-8, err_msg=f"{preset} {grid} {lab}")
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "ttw_core.stability tracking (not this model's labels): on 2.5 and 5 km/h grids the 15 mm set's "
+    "wobble, which turns into two real roots below about 13 km/h, is continued on another oscillatory "
+    "pair at 5-10 km/h (-37.9+49.1j at 10 km/h instead of the real -15.26 of the fine grids)"))
+def test_low_speed_wobble_of_the_15mm_set_on_coarse_grids():
+    ref, got = _labelled("ttw16_ct15", "1"), _labelled("ttw16_ct15", "5")
+    assert_allclose(got["wobble"][:2], ref["wobble"][:2], rtol=1e-8)
