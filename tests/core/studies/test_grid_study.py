@@ -92,3 +92,17 @@ def test_bad_requests_name_the_field():
         grid_study(model, (GridAxis("castor_trail_mm", (20.0, 30.0)),), v, ("weave",))
     with pytest.raises(ValueError, match="speeds_mps"):
         grid_study(model, (GridAxis("castor_trail_m", (0.02, 0.03)),), [1.0, 2.0], ("weave",))
+
+
+def test_whipple_benchmark_stable_band_is_meijaards():
+    """Reference: Meijaard, Papadopoulos, Ruina & Schwab 2007 (Proc. R. Soc. A 463), benchmark bicycle:
+    weave speed 4.29238 m/s, capsize speed 6.02426 m/s, self-stable between them. The grid point at
+    the benchmark trail (0.08 m) must give that band; a longer trail moves both up."""
+    p = get_preset("meijaard2007_benchmark")
+    model = build_model(p.model, p.params)
+    g = grid_study(model, (GridAxis("trail_m", (0.06, 0.08, 0.10)),), np.linspace(1.0, 10.0, 19), ("weave", "capsize"))
+    (band,) = g.points[1].stable_bands_mps
+    assert_allclose(band, (4.29238, 6.02426), atol=1e-5)
+    lows = [p.stable_bands_mps[0][0] for p in g.points]
+    highs = [p.stable_bands_mps[0][1] for p in g.points]
+    assert lows == sorted(lows) and highs == sorted(highs)
