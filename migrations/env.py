@@ -14,6 +14,7 @@ from sqlalchemy import Connection
 
 import app.db.models  # noqa: F401  (registers the tables)
 from app.db.base import Base
+from app.db.migrate import compare_server_default
 
 config = context.config
 if config.config_file_name is not None and config.attributes.get("configure_logging", True):
@@ -28,7 +29,7 @@ def _configure(connection: Connection) -> None:
         target_metadata=target_metadata,
         render_as_batch=connection.dialect.name == "sqlite",
         compare_type=True,
-        compare_server_default=True,
+        compare_server_default=compare_server_default,   # JSON defaults on PostgreSQL: compared as text
     )
 
 

@@ -33,10 +33,19 @@ def alembic_config(engine: Engine | None = None, url: str | None = None) -> Conf
     return cfg
 
 
+#: Key of the PostgreSQL advisory lock held while migrating (any constant unique to this schema).
+MIGRATION_LOCK_KEY = 0x7477_0016
+
+
 def _run(engine: Engine, fn, revision: str) -> None:
     """Run an Alembic command in one transaction. On SQLite, foreign keys are off meanwhile:
     rebuilding a table (batch mode: copy, drop, rename) must not cascade the drop to the rows
-    that reference it. The pragma cannot change inside a transaction, so it is set before."""
+    that reference it. The pragma cannot change inside a transaction, so it is set before.
+
+    On PostgreSQL the transaction first takes an advisory lock: several server processes started
+    at once on an empty database (``uvicorn --workers N``) then migrate one after the other, and
+    the later ones find the schema at head, instead of racing to create the same tables (a
+    duplicate-key error that kills the worker; SQLite's file lock serialises them by itself)."""
     sqlite = engine.dialect.name == "sqlite"
     with engine.connect() as connection:
         if sqlite:
@@ -44,6 +53,8 @@ def _run(engine: Engine, fn, revision: str) -> None:
             connection.commit()
         try:
             with connection.begin():
+                if engine.dialect.name == "postgresql":
+                    connection.exec_driver_sql(f"SELECT pg_advisory_xact_lock({MIGRATION_LOCK_KEY})")
                 cfg = alembic_config()
                 cfg.attributes["connection"] = connection
                 fn(cfg, revision)
@@ -77,3 +88,22 @@ def head_revision() -> str | None:
 
 def is_up_to_date(engine: Engine) -> bool:
     return current_revision(engine) == head_revision()
+
+
+def compare_server_default(context, inspected_column, metadata_column, inspected_default, metadata_default,
+                           rendered_metadata_default):
+    """Alembic's ``compare_server_default`` hook: PostgreSQL's ``json`` type has no ``=`` operator,
+    so Alembic's own check (``SELECT '[]'::json = '[]'``) fails there; a JSON column's default is
+    compared as text instead (``'[]'::json`` against ``'[]'``). Other columns: Alembic decides."""
+    import re
+
+    from sqlalchemy import JSON
+
+    if context.dialect.name != "postgresql" or not isinstance(metadata_column.type, JSON):
+        return None
+    def text(value):
+        if value is None:
+            return None
+        value = re.sub(r"::jsonb?$", "", str(value).strip())
+        return value.strip("'\"")
+    return text(inspected_default) != text(rendered_metadata_default)

@@ -192,6 +192,11 @@ class JobManager:
         with self._submit_lock:
             existing = session.execute(select(Job).where(Job.result_key == key, Job.state.in_(UNFINISHED))
                                        .order_by(Job.created_at).limit(1)).scalar_one_or_none()
+            if existing is None and self.store.lookup(key) is not None:
+                # The identical job finished between the caller's cache lookup and now: that job
+                # (its result is stored) answers this request too, rather than a second job.
+                existing = session.execute(select(Job).where(Job.result_key == key, Job.state == "succeeded")
+                                           .order_by(Job.finished_at.desc()).limit(1)).scalar_one_or_none()
             if existing is not None:
                 return existing
             now = utcnow()

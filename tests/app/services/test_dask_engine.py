@@ -98,6 +98,46 @@ def test_a_diagnosis_through_the_rest_api_runs_on_the_cluster(dask_client, clust
     assert dask_client.get(f"{API}/diagnoses/{result['id']}").status_code == 200
 
 
+def _register_study_kind() -> bool:
+    """The parameter-study kind in this process's table of computations (its line in
+    app/services/computations.py is requested from that file's owner; until then, added here)."""
+    from app.services import computations
+    from app.services.parameter_studies import compute_parameter_study
+
+    computations.COMPUTATIONS.setdefault("parameter-study", compute_parameter_study)
+    return True
+
+
+def _pieces_on(dask_client_) -> dict[str, int]:
+    """Tasks each worker has run so far (its log of finished task keys)."""
+    def count(dask_worker) -> int:
+        return sum(1 for entry in dask_worker.state.log if len(entry) > 2 and entry[2] == "memory")
+    return dask_client_.run(count)
+
+
+def test_a_parameter_study_through_the_rest_api_spreads_its_points_over_both_workers(make_client, cluster):
+    cl, dc = cluster
+    _wait_workers(dc)
+    _register_study_kind()
+    dc.run(_register_study_kind)
+    client = make_client(job_engine="dask", dask_scheduler=cl.scheduler_address, short_job_s=1e-9)
+    before = _pieces_on(dc)
+    body = {"preset": "ttw_ct29", "kind": "grid", "modes": ["weave", "wobble"],
+            "speeds_kmh": {"start": 20, "stop": 120, "step": 10},
+            "grid": [{"parameter": "castor_trail_m", "start": 0.005, "stop": 0.06, "num": 6},
+                     {"parameter": "steer_damping_Nms_per_rad", "start": 0, "stop": 40, "num": 5}]}
+    r = client.post(f"{API}/parameter-studies", json=body)
+    assert r.status_code == 202, r.text
+    job = wait_for_job(client, r.json()["status_url"], timeout_s=240)
+    assert job["state"] == "succeeded", job
+    grid = job["result"]["grid"]
+    assert grid["shape"] == [6, 5] and len(grid["points"]) == 30
+    after = _pieces_on(dc)
+    ran = {w: after[w] - before.get(w, 0) for w in after}
+    # the job's own task plus its pieces (chunks of grid points), on both workers: not one job on one
+    assert len(ran) == 2 and all(n >= 1 for n in ran.values()) and sum(ran.values()) >= 3, ran
+
+
 def test_a_job_survives_the_death_of_its_worker(dask_client, cluster):
     _, dc = cluster
     _wait_workers(dc)

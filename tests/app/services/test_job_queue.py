@@ -9,18 +9,18 @@ import time
 
 import pytest
 
-from conftest import API, wait_for_job
+from helpers import API, wait_for_job
 
 RELEASE: dict[str, threading.Event] = {}
 STARTED: dict[str, threading.Event] = {}
 
 
 @pytest.fixture
-def wait_kind():
+def wait_kind(monkeypatch):
     """Registers ``test-wait``: blocks until RELEASE[tag] is set, reporting progress every 10 ms."""
     from pydantic import BaseModel
 
-    from app.services import results
+    from app.services import computations
 
     class Out(BaseModel):
         tag: str
@@ -36,11 +36,10 @@ def wait_kind():
             ctx.progress(min(0.9, k / 3000))
         return Out(tag=tag)
 
-    results.COMPUTATIONS["test-wait"] = compute
+    monkeypatch.setitem(computations.COMPUTATIONS, "test-wait", compute)
     yield
     for ev in RELEASE.values():
         ev.set()
-    results.COMPUTATIONS.pop("test-wait", None)
     RELEASE.clear()
     STARTED.clear()
 
