@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import pytest
 
-from ttw_core.params.presets import get_preset
-
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(150)]
 
 STUDY = "steer_damping_mismatch"
 #: Two effects keep the diagnosis short; rider_arms makes the criterion worse on this study (+6748, measured
 #: 2026-12-15), so the ranking holds a rejected candidate.
 EFFECTS = ("tyre_relaxation_lag", "rider_arms")
+#: Recalibrations asked for (the default, every parameter the preset declares uncertain, is twelve more fits).
+RECALIBRATE = ("steer_damping_Nms_per_rad", "Jp1_kgm2")
 
 
 def _items(body):
@@ -55,11 +55,12 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     assert all(1 <= g[2] <= 3 for g in groups)
     dash.wait_plot("#val-windows")
 
-    # the recalibrations of the declared uncertain parameters and two linear effects compete (every
-    # candidate is another joint fit over the five logs; two effects keep the run short)
+    # two recalibrations and two effects compete (every candidate is another joint fit over the five logs;
+    # four keep the run short)
     page.click("#diag-effects-none")
     for effect in EFFECTS:
         page.check(f"#diag-effects input[value='{effect}']")
+    page.fill("#diag-recal", ", ".join(RECALIBRATE))
     page.click("#val-diagnose")
     badge = page.locator("#diag-verdict-badge")
     badge.wait_for(timeout=90_000)
@@ -71,9 +72,8 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     assert " ± " in verdict
     ranked = page.locator("#diag-candidates tbody tr").evaluate_all("rows => rows.map(r => r.dataset.candidate)")
     assert ranked[0] == "steer_damping_Nms_per_rad"
-    # the two effects and one recalibration per parameter the preset declares uncertain
-    declared = get_preset("ttw_ct29").params.uncertainty
-    assert set(EFFECTS) <= set(ranked) and set(declared) <= set(ranked) and len(ranked) == len(EFFECTS) + len(declared)
+    # the two effects and one recalibration per parameter asked for
+    assert sorted(ranked) == sorted([*EFFECTS, *RECALIBRATE])
 
     # rejected candidates: greyed with the reason; accepting one asks first (cancelled here: nothing stored)
     rows = page.locator("#diag-candidates tbody tr").evaluate_all(
