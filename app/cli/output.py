@@ -48,12 +48,20 @@ def fmt(x: Any, width: int = 10, digits: int = 4) -> str:
 
 
 def table(header: list[str], rows: list[list[Any]], *, left: int = 0, digits: int = 4) -> str:
-    """Aligned columns; the first ``left`` columns are text, left-aligned."""
+    """Aligned columns: numbers right-aligned, text columns (the first ``left``, and every column holding
+    only text) left-aligned.
+
+    >>> print(table(["mode", "f_Hz"], [["weave", 1.50512], ["wobble", 6.048]]), end="")
+    mode     f_Hz
+    weave   1.505
+    wobble  6.048
+    """
     cells = [[c if isinstance(c, str) else fmt(c, 0, digits).strip() for c in r] for r in rows]
     widths = [max([len(h)] + [len(r[i]) for r in cells]) for i, h in enumerate(header)]
+    text = [i < left or (rows and all(isinstance(r[i], str) for r in rows)) for i in range(len(header))]
 
     def line(items: list[str]) -> str:
-        return "  ".join(s.ljust(w) if i < left else s.rjust(w) for i, (s, w) in enumerate(zip(items, widths))).rstrip()
+        return "  ".join(s.ljust(w) if text[i] else s.rjust(w) for i, (s, w) in enumerate(zip(items, widths))).rstrip()
 
     return "\n".join([line(header)] + [line(r) for r in cells]) + "\n"
 
