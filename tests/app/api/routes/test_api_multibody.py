@@ -166,14 +166,6 @@ def test_comparison_and_diagnosis_of_a_multibody_vehicle(client):
     assert fit["values"]["steer_damping_Nms_per_rad"] == pytest.approx(17.0, rel=0.1)
 
 
-def _service_tries_model_moves() -> bool:
-    from app.schemas.validation import DiagnosisRequest
-
-    return "models" in DiagnosisRequest.model_fields
-
-
-@pytest.mark.skipif(not _service_tries_model_moves(),
-                    reason="the service does not pass model moves to the diagnosis yet (DiagnosisRequest.models)")
 def test_move_to_the_multibody_model_end_to_end(client):
     """The shipped study ``multibody_truth``: logs of the 16-DOF model (nonlinear, Radau), the vehicle
     under test the equivalent model. Load -> compare -> diagnose -> the move to ttw_multibody ranks
