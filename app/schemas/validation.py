@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -38,6 +38,10 @@ class DiagnosisRequest(LogSelection):
         "Existing parameters to try refitting, one candidate each, each with the Gaussian prior the vehicle "
         "declares in parameters.uncertainty (default: every parameter the vehicle declares uncertain; for a "
         "vehicle declaring none, steering damping, relaxation length and castor trail)"))
+    models: list[Annotated[str, Field(min_length=1, max_length=64)]] | None = Field(
+        default_factory=list, max_length=10, description=(
+            "Model moves to try (a richer model replacing the vehicle's, e.g. ttw_multibody, "
+            "ttw_multibody.rigid_frame); default none; null: every move that applies to the vehicle's model"))
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"vehicle_id": 1}]})
 
@@ -73,7 +77,7 @@ class ComparisonOut(ResponseModel):
 
 
 class CandidateOut(BaseModel):
-    kind: Literal["effect", "parameter"]
+    kind: Literal["effect", "parameter", "model"]
     name: str
     values: dict[str, float | None]
     standard_errors: dict[str, float | None]
@@ -84,6 +88,9 @@ class CandidateOut(BaseModel):
     identifiability: dict[str, Any]
     screen_score: float | None = None
     fit_seconds: float | None = None
+    model: str | None = Field(None, description="A model move: the new model of the vehicle")
+    parameters: dict[str, Any] | None = Field(None, description="A model move: its full parameter set, fitted values "
+                                                                "applied (SI)")
     rejected: bool = Field(False, description="True when the candidate makes the criterion worse (or was not "
                                               "fitted): accepting it needs `confirm: true`")
     rejection_reason: str | None = Field(None, description="Why it is rejected")
@@ -94,7 +101,7 @@ class DiagnosisOut(BaseModel):
     vehicle_id: int
     version: int
     log_ids: list[int]
-    verdict: Literal["adequate", "recalibrate", "add_effect", "unexplained"]
+    verdict: Literal["adequate", "recalibrate", "add_effect", "change_model", "unexplained"]
     explanation: str
     criterion: str
     n_samples: int

@@ -15,12 +15,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from pydantic import ValidationError
-from sqlalchemy import select
+from sqlalchemy import case, select
 from sqlalchemy import update as sa_update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from ttw_core.models import get_model_class
+from ttw_core.validation.model_moves import MOVES
 from ttw_core.validation.parameters import ALIASES   # one name that sets several fields
 
 from ..db.base import utcnow
@@ -215,9 +216,17 @@ def submit_diagnosis(session: Session, services: Services, request: DiagnosisReq
         for i, name in enumerate(request.effects):
             if name not in EFFECTS:
                 raise InvalidRequest.at(["body", "effects", i], f"unknown effect {name!r}; known: {sorted(EFFECTS)}")
+    for i, name in enumerate(request.models or ()):
+        move = MOVES.get(name)
+        if move is None:
+            raise InvalidRequest.at(["body", "models", i], f"unknown model move {name!r}; known: {sorted(MOVES)}")
+        if version.model not in move.applies_to:
+            raise InvalidRequest.at(["body", "models", i], f"the move {name!r} does not apply to model {version.model!r} "
+                                                           f"(it applies to {list(move.applies_to)})")
     inputs = {"vehicle_id": vehicle.id, "version": version.number, "log_ids": [r.id for r in rows],
               "log_sha256": [r.sha256 for r in rows], "effects_enabled": list(version.effects or []),
-              "try_effects": request.effects, "recalibrate": request.recalibrate, "channels": list(request.channels)}
+              "try_effects": request.effects, "recalibrate": request.recalibrate, "try_models": request.models,
+              "channels": list(request.channels)}
     task = Task("diagnosis", version.model, version.parameters, inputs)
     key = services.store.key(task)
     if services.store.lookup(key) is not None:
@@ -246,7 +255,8 @@ def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     model = _model(version)
     try:
         diag = diagnose(model, logs, effects=inp["try_effects"], recalibrate=inp["recalibrate"],
-                        channels=inp["channels"], progress=lambda f, msg: ctx.progress(f))
+                        models=inp.get("try_models", []), channels=inp["channels"],
+                        progress=lambda f, msg: ctx.progress(f))
     except KeyError as exc:
         raise _core_error(exc, ["body", "recalibrate"]) from None
     except ValueError as exc:
@@ -349,7 +359,10 @@ def _accept(services: Services, diagnosis_id: str, request: AcceptRequest) -> Ac
     params = copy.deepcopy(base.parameters)
     effects = [dict(e) for e in base.effects]
     values = {k: v for k, v in cand["values"].items() if v is not None}
-    if cand["kind"] == "effect":
+    if cand["kind"] == "model":   # a richer model: its own full set (fitted values applied), no effects carried
+        model_name, params, effects = cand["model"], copy.deepcopy(cand["parameters"]), []
+        note = f"moved to model {cand['model']} ({cand['name']}) from diagnosis {diagnosis_id[:12]}"
+    elif cand["kind"] == "effect":
         eff_params = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(cand["name"] + ".")}
         effects.append({"name": cand["name"], "parameters": eff_params})
         note = f"accepted effect {cand['name']} from diagnosis {diagnosis_id[:12]}"
@@ -403,8 +416,10 @@ def _commit_version(session: Session, vehicle_id: int, expected: int, new: Versi
     """Make ``new`` (number expected + 1) the vehicle's current version, if the vehicle is still at
     ``expected`` (a conditional UPDATE: of two concurrent writers exactly one wins; not committed)."""
     n = session.execute(sa_update(Vehicle).where(Vehicle.id == vehicle_id, Vehicle.version == expected)
-                        .values(version=new.number, parameters=new.parameters, effects=list(new.effects),
-                                updated_at=utcnow())).rowcount
+                        .values(version=new.number, model=new.model, parameters=new.parameters,
+                                effects=list(new.effects), updated_at=utcnow(),
+                                # a preset names a set of the old model: gone with a model move
+                                preset=case((Vehicle.model == new.model, Vehicle.preset), else_=None))).rowcount
     if not n:
         session.rollback()
         now = session.execute(select(Vehicle.version).where(Vehicle.id == vehicle_id)).scalar_one_or_none()

@@ -136,3 +136,13 @@ def test_recalibration_loop_end_to_end(client):
     # deleting the vehicle takes versions, comparisons and diagnoses with it (cascade)
     assert client.delete(f"{API}/vehicles/{vid}", params={"cascade": True}).status_code == 204
     assert client.get(f"{API}/diagnoses/{diag['id']}").status_code == 404
+
+
+def test_model_moves_are_checked_before_the_job(client):
+    vid = client.post(f"{API}/studies/control/load", json={}).json()["vehicle_id"]
+    assert_422_at(client.post(f"{API}/diagnoses", json={"vehicle_id": vid, "models": ["ttw_quantum"]}),
+                  "body", "models", 0)
+    whipple = client.post(f"{API}/vehicles", json={"name": "bike", "preset": "meijaard2007_benchmark"}).json()["id"]
+    r = client.post(f"{API}/diagnoses", json={"vehicle_id": whipple, "log_ids": [1], "models": ["ttw_multibody"]})
+    body = assert_422_at(r, "body", "models", 0)
+    assert "does not apply" in body["detail"][0]["msg"]

@@ -44,7 +44,13 @@ RIVALS: dict[str, tuple[list[str], list[str]]] = {
                               ["h_m", "C1alpha_per_load", "Jp1_kgm2"]),
     "front_cornering_stiffness_mismatch": (["rider_lean", "speed_dependent_steering_damping"],
                                            ["h_m", "Jx_kgm2", "C1Mz_per_load_m"]),
+    # the strongest rivals of the full diagnosis (README), beside the move and its rigid-frame variant
+    "multibody_truth": (["rider_arms"], ["C1alpha_per_load"]),
 }
+#: The model moves a study's reduced run tries (the expected one first).
+MODEL_MOVES: dict[str, list[str]] = {"multibody_truth": ["ttw_multibody", "ttw_multibody.rigid_frame"]}
+#: The kind of the expected candidate of each verdict.
+KIND = {"add_effect": "effect", "recalibrate": "parameter", "change_model": "model"}
 
 
 #: Studies whose reduced run uses only some of the logs (indices into the study's logs): the
@@ -55,7 +61,7 @@ REDUCED_LOGS: dict[str, tuple[int, ...]] = {"hidden_steering_coulomb_friction": 
 def test_every_study_is_shipped_and_has_a_reduced_form():
     assert set(SHIPPED) == set(STUDIES) == set(RIVALS)
     kinds = {load_study_meta(n)["expected_verdict"] for n in SHIPPED}
-    assert kinds == {"adequate", "recalibrate", "add_effect"}
+    assert kinds == {"adequate", "recalibrate", "add_effect", "change_model"}
     # the recalibration studies whose truth is only a wrong inertia or tyre stiffness
     assert load_study_meta("roll_inertia_mismatch")["expected_candidate"] == "Jx_kgm2"
     assert load_study_meta("front_cornering_stiffness_mismatch")["expected_candidate"] == "C1alpha_per_load"
@@ -65,6 +71,8 @@ def _reduced_request(name: str, meta: dict) -> dict:
     effects, recal = RIVALS[name]
     effects, recal = list(effects), list(recal)
     expected = meta["expected_candidate"]
+    if name in MODEL_MOVES:
+        return {"effects": effects, "recalibrate": recal, "models": MODEL_MOVES[name]}
     if expected is not None:
         (effects if meta["expected_verdict"] == "add_effect" else recal).insert(0, expected)
     return {"effects": effects, "recalibrate": recal}
@@ -97,7 +105,7 @@ def _run(client, name: str, reduced: bool) -> None:
     assert before > 1.2 * floor, (before, floor)
     best = diag["candidates"][0]
     assert best["name"] == meta["expected_candidate"], ranking
-    assert best["kind"] == ("effect" if expected == "add_effect" else "parameter")
+    assert best["kind"] == KIND[expected] and not best["rejected"]
     for key, true_value in meta["truth_parameters"].items():   # the wrong parameter, found again
         se = best["standard_errors"][key]
         assert abs(best["values"][key] - true_value) < max(5 * se, 0.02 * abs(true_value)), (best, true_value)
@@ -106,6 +114,9 @@ def _run(client, name: str, reduced: bool) -> None:
     hist = client.get(f"{API}/vehicles/{vid}/history").json()
     errors = [h["total_error"] for h in hist["versions"]]
     assert len(errors) == 2 and errors[1] < errors[0]
+    if expected == "change_model":   # the vehicle is now of the new model, without the old preset
+        vehicle = client.get(f"{API}/vehicles/{vid}").json()
+        assert vehicle["model"] == best["model"] == hist["versions"][1]["model"] and vehicle["preset"] is None
     assert errors[1] < 1.3 * floor, (errors, floor)   # down to the noise level
 
 
