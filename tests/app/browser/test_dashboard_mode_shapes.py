@@ -63,3 +63,19 @@ def test_speed_out_of_range_is_shown_next_to_the_field(dash):
     page.click("#ms-run")
     page.wait_for_selector("#ms-form .field-error")
     assert "km/h" in dash.text("#ms-form .field-error")
+
+
+@pytest.mark.parametrize("preset, coordinates", [("meijaard2007_benchmark", {"phi", "delta"}),
+                                                 ("ttw16_ct29", {"phi", "delta", "tilt_lever"})])
+def test_other_models(dash, preset, coordinates):
+    """The Whipple bicycle (two coordinates) and the 16-DOF multibody model draw too, with their own coordinates."""
+    page = dash.page
+    dash.open("mode-shapes", preset=preset)
+    page.fill("#ms-speed", "20")
+    page.click("#ms-run")
+    traces = dash.wait_plot("#ms-phasors", predicate="d.data.some(t => t.meta && t.meta.state === 'delta') && "
+                            "d.layout.meta && d.layout.meta.speed_kmh === 20")
+    drawn = {t["meta"]["state"] for t in traces if t["meta"]}
+    assert coordinates <= drawn
+    assert not any(s.endswith("_dot") for s in drawn)
+    page.wait_for_function("document.querySelector('#ms-anim').dataset.frames === '24'")
