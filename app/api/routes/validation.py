@@ -13,6 +13,7 @@ from ...schemas.jobs import JobAccepted
 from ...schemas.validation import (AcceptOut, AcceptRequest, ComparisonOut, ComparisonPage, ComparisonRequest,
                                    DiagnosisOut, DiagnosisRequest, HistoryOut, StudyLoadOut, StudyLoadRequest,
                                    StudyPage, VersionIn, VersionOut, VersionPage)
+from ...services import studies
 from ...services import validation as service
 from ..deps import PageDep, ServicesDep, SessionDep, WriteAccess
 from ..outcome import outcome_response
@@ -102,7 +103,7 @@ def get_history(vehicle_id: VehicleId, session: SessionDep):
 
 @router.get("/studies", response_model=StudyPage, summary="Shipped synthetic validation studies")
 def list_studies(page: PageDep):
-    items = service.list_studies()
+    items = studies.list_studies()
     return StudyPage(items=page.slice(items), total=len(items), limit=page.limit, offset=page.offset)
 
 
@@ -110,4 +111,4 @@ def list_studies(page: PageDep):
              dependencies=[WriteAccess], summary="Create a vehicle for a shipped study with its logs attached",
              responses=responses(401, 404, 409))
 def load_study(name: StudyName, session: SessionDep, data: StudyLoadRequest | None = None):
-    return service.load_study(session, name, data or StudyLoadRequest())
+    return studies.load_study(session, name, data or StudyLoadRequest())
