@@ -31,11 +31,12 @@ function getPath(obj, path) {
   return path.reduce((o, k) => (o === undefined || o === null ? undefined : o[k]), obj);
 }
 
-/** The text of a value in the form: SI numbers as stored (float noise cut at 12 digits); angles in degrees
- *  with the digits their radian value carries (0.1442 rad -> "8.262", not "8.26205140579"). */
+/** The text of a value in the form: the digits the stored value carries, at most six (5/6 -> "0.833333"); angles
+ *  in degrees with the digits of their radians (0.1442 rad -> "8.262", not "8.26205140579"). An untouched
+ *  field keeps the stored value exactly (collectEdits compares the text). */
 function display(value, schema) {
   if (value === null || value === undefined) return "";
-  if (typeof value === "number") return isAngle(schema) ? fmtConverted(value, DEG) : String(Number(value.toPrecision(12)));
+  if (typeof value === "number") return fmtConverted(value, isAngle(schema) ? DEG : 1);
   return String(value);
 }
 
