@@ -117,7 +117,8 @@ async function loadStudy() {
   logsChanged();
   await refreshVehicleLogs();
   const v = state.vehicles.find((x) => x.id === r.vehicle_id);
-  message(box, "ok", `Loaded study “${r.study || name}” as the new vehicle #${r.vehicle_id}${v ? ` “${v.name}”` : ""} with `
+  const vname = r.vehicle_name || (v && v.name);
+  message(box, "ok", `Loaded study “${r.study || name}” as the new vehicle #${r.vehicle_id}${vname ? ` “${vname}”` : ""} with `
     + `${(r.log_ids || []).length} log(s); it is now selected. Compare or diagnose it now.`);
   await refreshHistory();
 }
@@ -289,6 +290,7 @@ export function verdictText(d) {
     + `Δ criterion ${fmt(pick(c, "criterion_difference", "delta_bic"), 5)}`;
   if (d.verdict === "recalibrate" && best) return `Recalibrate ${best.name} to ${valuesText(best) || "its fitted value"}: ${errors(best)}.`;
   if (d.verdict === "add_effect" && best) return `Add the effect ${best.name} (${valuesText(best) || "no parameters"}): ${errors(best)}.`;
+  if (d.verdict === "change_model" && best) return `Change the model to ${best.model || best.name}: ${errors(best)}.`;
   return d.explanation || "";
 }
 
