@@ -1,6 +1,5 @@
 """The shipped studies are what their generator makes (deterministic seeds)."""
 
-import dataclasses
 import math
 
 import numpy as np

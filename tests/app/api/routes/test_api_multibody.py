@@ -9,8 +9,6 @@ roll by the fixed ratio 5/6 when the shock absorbers do not deform (Sect. 4).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
