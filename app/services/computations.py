@@ -9,7 +9,9 @@ the computation modules import only :mod:`.tasks`, never this module.
 from __future__ import annotations
 
 from .analyses import compute_decay_rate, compute_mode_shapes, compute_root_locus
+from .design_advice import compute_design_advice
 from .logs import compute_log_fit
+from .parameter_studies import compute_parameter_study
 from .simulations import compute_steer_impulse
 from .tasks import Computation, Task, TaskContext
 from .validation import compute_comparison, compute_diagnosis
@@ -24,6 +26,8 @@ COMPUTATIONS: dict[str, Computation] = {
     "log-fit": compute_log_fit,
     "comparison": compute_comparison,
     "diagnosis": compute_diagnosis,
+    "parameter-study": compute_parameter_study,
+    "design-advice": compute_design_advice,
 }
 
 

@@ -106,6 +106,8 @@ SYNC_LIMITS: dict[str, str | None] = {
     "log-fit": "sync_fit_samples",
     "comparison": "sync_comparison_samples",
     "diagnosis": "always",
+    "parameter-study": "always",   # many eigen-analyses (a grid, or samples of the uncertain parameters)
+    "design-advice": "always",     # an optimisation over eigen-analyses
 }
 
 
