@@ -21,11 +21,6 @@ export class ApiError extends Error {
     return Array.isArray(this.detail) ? this.detail : [];
   }
 
-  /** True when the route itself is missing (FastAPI's bare 404 / 405), not an unknown id. */
-  get missingRoute() {
-    return (this.status === 404 && this.detail === "Not Found") || this.status === 405;
-  }
-
   static text(status, detail, path) {
     if (Array.isArray(detail)) {
       return detail.map((d) => `${(d.loc || []).filter((p) => p !== "body").join(".") || "request"}: ${d.msg}`).join("; ");
