@@ -247,23 +247,35 @@ class MultibodySystem:
         sig = self.tyres.relaxation_length_m[self.lagged]
         lag_rate = V / sig if nl else np.zeros(0)
 
+        nu, nq = self.nu, self.nq
+        every = nk == nu                            # no locked coordinate: no sub-blocks to take
+        KC = np.hstack([E.Kq, E.Cu])                # Q = Q0 + [Kq Cu] [q; du] + Bu w
+        z = np.zeros(2 * nu)
+        kk = np.ix_(k, k)
+        lagged = self.lagged
+
         def rhs(t, x, w):
-            q_all, du, abar = self.full_vectors(x, V)
-            q = q_all[1:1 + self.nq].tolist()
-            u = (u0 + du).tolist()
+            if every:
+                z[:nu] = x[:nu]
+                z[nu:] = x[nu:2 * nu]
+            else:
+                z[k] = x[:nk]
+                z[nu + k] = x[nk:2 * nk]
+            abar = x[2 * nk:2 * nk + nl]
+            q = z[1:1 + nq].tolist()
+            u = (u0 + z[nu:]).tolist()
             M = fn["mass_matrix"](q, p)
             f = fn["forcing"](q, u, p)[:, 0]
             W = fn["load_map"](q, p)
             kin = fn["tyre_kinematics"](q, u, p)[:, 0]
             L, alpha = self.tyre_loads(kin, abar, V, saturating)
-            Q = E.Q0 + E.Kq @ q_all + E.Cu @ du + E.Bu @ np.asarray(w, dtype=float)
-            rhs_u = f + W @ L + Q
-            acc = np.linalg.solve(M[np.ix_(k, k)], rhs_u[k])
+            rhs_u = f + W @ L + E.Q0 + KC @ z + E.Bu @ np.asarray(w, dtype=float)
+            acc = np.linalg.solve(M, rhs_u) if every else np.linalg.solve(M[kk], rhs_u[k])
             dx = np.empty(2 * nk + nl)
             dx[:nk] = x[nk:2 * nk]
             dx[nk:2 * nk] = acc
             if nl:
-                dx[2 * nk:] = lag_rate * (alpha[self.lagged] - abar)
+                dx[2 * nk:] = lag_rate * (alpha[lagged] - abar)
             return dx
 
         return rhs
