@@ -375,5 +375,6 @@ def render_report(report: Report) -> str:
 def vehicle_report_html(session: Session, vehicle_id: int) -> tuple[str, str]:
     """(HTML, file name) of the report of a vehicle."""
     report = build_report(session, vehicle_id)
-    safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in report.name)[:60] or "vehicle"
+    # ASCII only: the name goes into a Content-Disposition header
+    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_" else "_" for ch in report.name)[:60] or "vehicle"
     return render_report(report), f"ttw-report-{safe}-v{report.current_version}.html"

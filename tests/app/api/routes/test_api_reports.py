@@ -70,9 +70,11 @@ def test_report_of_an_unknown_vehicle_is_404(client):
 
 
 def test_report_of_a_vehicle_without_comparisons(client):
-    vid = client.post(f"{API}/vehicles", json={"name": "bare", "preset": "ttw_ct15"}).json()["id"]
+    vid = client.post(f"{API}/vehicles", json={"name": "Dreirad Größe 試験 \"1\"", "preset": "ttw_ct15"}).json()["id"]
     r = client.get(f"{API}/vehicles/{vid}/report")
     assert r.status_code == 200
+    assert r.headers["content-disposition"] == f'inline; filename="ttw-report-Dreirad_Gr__e_____1_-v1.html"'
+    assert "Dreirad Größe 試験" in r.text
     assert "No comparison yet." in r.text and "No diagnosis yet." in r.text
     assert _data(r.text, "report-figures") == {}
 
