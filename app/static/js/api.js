@@ -32,6 +32,9 @@ export class ApiError extends Error {
 }
 
 let token = sessionStorage.getItem("ttw-token") || "";
+/** Whether requests carry a bearer token (a link opened in a new tab would not). */
+export const hasToken = () => token !== "";
+
 export function setToken(value) {
   token = value || "";
   if (token) sessionStorage.setItem("ttw-token", token);

@@ -6,7 +6,7 @@
 // Shapes: app/schemas/validation.py (ComparisonOut.result is the core's Comparison.to_dict(), the job result
 // of a diagnosis is DiagnosisOut, accept answers AcceptOut, history HistoryOut); optional fields via `pick`.
 
-import { API, ApiError, get, post } from "../api.js";
+import { API, ApiError, call, get, hasToken, post } from "../api.js";
 import { $, busy, clearErrors, download, el, fmt, message, placeErrors, pm, progressBar, table, toCsv } from "../ui.js";
 import { refreshCatalog, select, state, storedId } from "../state.js";
 import { axis, clear, draw, layout, modeColour, modeName } from "../plots.js";
@@ -479,7 +479,15 @@ export default {
     report.addEventListener("click", () => {
       const id = storedId();
       if (!id) { message(box, "warn", "The report is of a stored vehicle: load a study or choose one."); return; }
-      window.open(`${API}/vehicles/${id}/report`, "_blank");
+      if (!hasToken()) { window.open(`${API}/vehicles/${id}/report`, "_blank"); return; }
+      // with a token (TTW_API_TOKEN_READS) a plain link would answer 401: fetch it, then open the file itself
+      const tab = window.open("", "_blank");
+      busy(report, async () => {
+        const html = await call("GET", `/vehicles/${id}/report`);
+        const url = URL.createObjectURL(new Blob([html], { type: "text/html" }));
+        if (tab) tab.location = url; else window.open(url, "_blank");
+        setTimeout(() => URL.revokeObjectURL(url), 120_000);
+      }, (err) => { if (tab) tab.close(); fail(err); });
     });
     const tickAll = (on) => { for (const i of $("#diag-effects").querySelectorAll("input")) i.checked = on; };
     $("#diag-effects-all").addEventListener("click", () => tickAll(true));
