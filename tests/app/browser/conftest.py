@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -52,13 +53,16 @@ def _free_port() -> int:
 class Server:
     """The running service: ``url`` (ending in /) and a tiny JSON client for test set-up."""
 
-    def __init__(self, url: str):
+    def __init__(self, url: str, token: str | None = None):
         self.url = url
+        self.token = token
 
     def api(self, method: str, path: str, body: Any = None) -> Any:
         data = None if body is None else json.dumps(body).encode()
-        req = urllib.request.Request(f"{self.url}api/v1{path}", data=data, method=method,
-                                     headers={"Content-Type": "application/json"})
+        headers = {"Content-Type": "application/json"}
+        if self.token:
+            headers["Authorization"] = f"Bearer {self.token}"
+        req = urllib.request.Request(f"{self.url}api/v1{path}", data=data, method=method, headers=headers)
         with urllib.request.urlopen(req, timeout=60) as r:
             text = r.read()
             return json.loads(text) if text else None
@@ -82,16 +86,14 @@ class Server:
         return method.lower() in paths.get(f"/api/v1{path}", {})
 
 
-@pytest.fixture(scope="session")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    if os.environ.get("TTW_BROWSER_TEST_URL"):  # a server you run yourself (its database gets the test data)
-        yield Server(os.environ["TTW_BROWSER_TEST_URL"].rstrip("/") + "/")
-        return
-    data = tmp_path_factory.mktemp("dashboard")
+@contextlib.contextmanager
+def start_server(data: Path, **extra_env: str) -> Iterator[Server]:
+    """``uvicorn app.main:app`` on a free port with its own SQLite database in ``data`` (and ``extra_env``,
+    e.g. ``TTW_API_TOKEN``); its log is printed when it fails to start; stopped on exit."""
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
     env.update(TTW_DATA_DIR=str(data), TTW_DATABASE_URL=f"sqlite:///{data / 'ttw.sqlite3'}",
-               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")])))
+               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")])), **extra_env)
     log_path = data / "server.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
@@ -118,6 +120,15 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=5)
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    if os.environ.get("TTW_BROWSER_TEST_URL"):  # a server you run yourself (its database gets the test data)
+        yield Server(os.environ["TTW_BROWSER_TEST_URL"].rstrip("/") + "/")
+        return
+    with start_server(tmp_path_factory.mktemp("dashboard")) as srv:
+        yield srv
 
 
 @pytest.fixture(scope="session")
