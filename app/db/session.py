@@ -52,12 +52,18 @@ def _sqlite_pragmas(dbapi_connection, connection_record) -> None:  # pragma: no 
 
 def create_database(url: str, *, echo: bool = False, pool_size: int | None = None) -> Database:
     """Engine for ``url``. SQLite gets foreign keys, WAL and a busy timeout (threads and
-    worker processes share the file); other backends get pre-ping.
+    worker processes share the file); other backends get pre-ping. ``postgresql://`` URLs use
+    psycopg 3 (``postgresql+psycopg://``).
 
     ``pool_size``: connections kept (no overflow); the service passes its request threads plus
     its job workers, so a thread never waits for a connection another thread holds while it
     computes (no session is held during a computation either)."""
     parsed = make_url(url)
+    if parsed.drivername in ("postgresql", "postgres"):
+        # A plain postgresql:// URL means SQLAlchemy's default driver (psycopg2, not a dependency):
+        # use psycopg 3, the driver the ``postgres`` extra installs.
+        parsed = parsed.set(drivername="postgresql+psycopg")
+        url = parsed.render_as_string(hide_password=False)
     kwargs: dict = {"echo": echo}
     if pool_size is not None and not (parsed.get_backend_name() == "sqlite" and parsed.database in (None, "", ":memory:")):
         kwargs.update(pool_size=int(pool_size), max_overflow=4, pool_timeout=60)
