@@ -128,50 +128,41 @@ const CH_NAME = { steer_angle: "steer angle δ", tilt_lever_angle: "tilting leve
 /** Lines shown per group of "Where it fails" before "n more". */
 const FAILURE_LINES = 3;
 
-/** "Where it fails", grouped by log and channel (pole errors form their own group per log), worst group
- *  first; each line carries a severity in units of its own threshold (> 1 fails). */
+/** "Where it fails" (the core's list, worst first: its thresholds and order are the core's), grouped by log and
+ *  channel; a pole that is off forms the group "poles" of its log. Groups keep the order of their worst line. */
 export function failureGroups(c) {
+  const names = (c.logs || []).map((l) => l.name).sort((a, b) => b.length - a.length);
+  const channels = [...new Set((c.logs || []).flatMap((l) => (l.channels || []).map((ch) => ch.channel)))]
+    .sort((a, b) => b.length - a.length);
   const groups = new Map();
-  const add = (log, channel, severity, text) => {
-    const key = `${log.name}|${channel}`;
-    if (!groups.has(key)) groups.set(key, { log: log.name, speed: log.speed_kmh, channel, items: [] });
-    groups.get(key).items.push({ severity, text });
-  };
-  for (const l of c.logs || []) {
-    for (const ch of l.channels || []) {
-      const excess = ch.nrmse / Math.max(ch.noise_floor_nrmse || 0, 1e-12);
-      if (excess > 1.5) add(l, ch.channel, excess / 1.5, `NRMSE ${fmt(ch.nrmse, 3)}, ${fmt(excess, 2)}× its noise floor ${fmt(ch.noise_floor_nrmse, 2)}`);
+  for (const [rank, text] of (c.failures || []).entries()) {
+    const log = names.find((n) => text.startsWith(n)) || "";
+    let rest = log ? text.slice(log.length).replace(/^\s*(\([^)]*\))?\s*:?\s*/, "") : text;
+    const channel = channels.find((ch) => rest.startsWith(ch) || text.includes(` ${ch}:`) || text.includes(` ${ch} `))
+      || (/\bpole\b/.test(text) ? "poles" : "other");
+    if (channel !== "poles" && rest.startsWith(channel)) rest = rest.slice(channel.length).replace(/^\s*:?\s*/, "");
+    const key = `${log}|${channel}`;
+    if (!groups.has(key)) {
+      const l = (c.logs || []).find((x) => x.name === log);
+      groups.set(key, { log: log || "all logs", speed: l ? l.speed_kmh : null, channel, rank, items: [] });
     }
-    for (const w of l.windows || []) {
-      if (w.rms_residual_sigmas > 2) add(l, w.channel, w.rms_residual_sigmas / 2, `${fmt(w.start_s, 3)}–${fmt(w.stop_s, 3)} s: residual ${fmt(w.rms_residual_sigmas, 2)} noise σ`);
-    }
-    for (const m of l.modes || []) {
-      if (!m.significant) continue;
-      const z = Math.max(Math.abs(m.z_frequency || 0), Math.abs(m.z_real_part || 0));
-      add(l, "poles", z / 3, `${modeName(m.label)}: frequency off by ${fmt(m.frequency_difference_hz, 2)} Hz (z ${fmt(m.z_frequency, 2)}), `
-        + `Re off by ${fmt(m.real_part_difference_per_s, 2)} 1/s (z ${fmt(m.z_real_part, 2)})`);
-    }
+    groups.get(key).items.push({ text: rest || text });
   }
-  const out = [...groups.values()];
-  for (const g of out) {
-    g.items.sort((a, b) => b.severity - a.severity);
-    g.worst = g.items[0].severity;
-  }
-  return out.sort((a, b) => b.worst - a.worst);
+  return [...groups.values()].sort((a, b) => a.rank - b.rank);
 }
 
 function renderFailures(c) {
   const groups = failureGroups(c);
   if (!groups.length) {
-    const text = (c.failures || []).length ? "See the tables below." : "Nowhere: every channel is within 1.5× its noise floor and no pole differs significantly.";
-    return el("p", { class: "hint", text });
+    return el("p", { class: "hint", text: "Nowhere: every channel is within 1.5× its noise floor and no pole differs significantly." });
   }
   return el("div", { id: "val-failures", class: "failures" }, groups.map((g) => {
-    const head = `${g.log} (${fmt(g.speed, 3)} km/h) · ${g.channel === "poles" ? "poles (Eq. 9 fit vs model)" : CH_NAME[g.channel] || g.channel}`;
+    const where = g.channel === "poles" ? "poles (Eq. 9 fit vs model)" : g.channel === "other" ? "" : CH_NAME[g.channel] || g.channel;
+    const head = `${g.log}${g.speed !== null ? ` (${fmt(g.speed, 3)} km/h)` : ""}${where ? ` · ${where}` : ""}`;
     const shown = g.items.slice(0, FAILURE_LINES).map((i) => el("li", { text: i.text }));
     const rest = g.items.slice(FAILURE_LINES);
     return el("div", { class: "failure-group", dataset: { log: g.log, channel: g.channel } },
-      el("b", { text: head }), el("small", { text: ` · worst ${fmt(g.worst, 2)}× the threshold` }),
+      el("b", { text: head }), el("small", { text: ` · ${g.items.length} finding${g.items.length > 1 ? "s" : ""}` }),
       el("ul", {}, shown),
       rest.length ? el("details", {}, el("summary", { text: `${rest.length} more` }), el("ul", {}, rest.map((i) => el("li", { text: i.text })))) : null);
   }));
