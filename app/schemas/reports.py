@@ -68,6 +68,7 @@ class ReportCandidate(BaseModel):
     standard_errors: dict[str, float | None]
     error_after: float | None
     criterion_difference: float | None
+    rejection_reason: str | None = Field(None, description="Why it should not be accepted (as the diagnosis API says)")
 
 
 class ReportDiagnosis(BaseModel):

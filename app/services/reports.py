@@ -31,6 +31,7 @@ from ..db.models import Comparison, Diagnosis, TrackLog, Vehicle
 from ..schemas.reports import (Report, ReportCandidate, ReportComparison, ReportDiagnosis, ReportHistoryPoint,
                                ReportLogError, ReportPole, ReportSoftware, ReportVersion)
 from .errors import NotFound
+from .validation import rejection
 
 #: Candidates of each diagnosis listed in the report (the full ranking is in the API).
 REPORT_CANDIDATES = 10
@@ -110,7 +111,8 @@ def _diagnosis(row: Diagnosis) -> ReportDiagnosis:
                              values={k: _finite(v) for k, v in (c.get("values") or {}).items()},
                              standard_errors={k: _finite(v) for k, v in (c.get("standard_errors") or {}).items()},
                              error_after=_finite(c.get("error_after")),
-                             criterion_difference=_finite(c.get("criterion_difference", c.get("delta_bic"))))
+                             criterion_difference=_finite(c.get("criterion_difference", c.get("delta_bic"))),
+                             rejection_reason=rejection(c))
              for i, c in enumerate((r.get("candidates") or [])[:REPORT_CANDIDATES])]
     return ReportDiagnosis(id=row.id, version=row.version, created_at=row.created_at, verdict=str(r.get("verdict", "?")),
                            explanation=str(r.get("explanation", "")), baseline_error=_finite(r.get("baseline_error")),
@@ -248,8 +250,8 @@ def _figures(report: Report) -> dict[str, dict[str, Any]]:
         cs = list(reversed(d.candidates))
         figs[f"plot-diagnosis-{d.id}"] = {"data": [{
             "type": "bar", "orientation": "h", "y": [f"{c.name} ({c.kind})" for c in cs], "x": [c.criterion_difference for c in cs],
-            "marker": {"color": ["#2c9f2c" if (c.criterion_difference or 0) < 0 else "#b0b0b0" for c in cs]}}],
-            "layout": {"title": {"text": f"Diagnosis of version {d.version}: Δ criterion per candidate (negative = better)"},
+            "marker": {"color": ["#b0b0b0" if c.rejection_reason else "#2c9f2c" for c in cs]}}],
+            "layout": {"title": {"text": f"Diagnosis of version {d.version}: Δ criterion per candidate (negative = better; grey: rejected)"},
                        "xaxis": {"title": {"text": "Δ criterion"}}, "yaxis": {"automargin": True}, "margin": {"l": 10}}}
     return figs
 
@@ -302,8 +304,8 @@ steering-impulse test of Sect. 4 and the Eq. 9 fit of its free decay.</p>
 <p>{{ d.explanation }}</p>
 {% if figures.get("plot-diagnosis-" ~ d.id) %}<div class="plot" id="plot-diagnosis-{{ d.id }}"></div>{% endif %}
 <table class="table-diagnosis"><tr><th>#</th><th>candidate</th><th>kind</th><th>fitted values ± s.e.</th><th>error after</th><th>Δ criterion</th></tr>
-{% for c in d.candidates %}<tr class="{{ 'accepted' if c.name == d.accepted_candidate else ('rejected' if (c.criterion_difference or 0) >= 0 else '') }}">
-<td class="num">{{ c.rank }}</td><td><code>{{ c.name }}</code></td><td>{{ c.kind }}</td>
+{% for c in d.candidates %}<tr class="{{ 'accepted' if c.name == d.accepted_candidate else ('rejected' if c.rejection_reason else '') }}">
+<td class="num">{{ c.rank }}</td><td><code>{{ c.name }}</code>{% if c.rejection_reason %}<br><small>rejected: {{ c.rejection_reason }}</small>{% endif %}</td><td>{{ c.kind }}</td>
 <td>{% for k, x in c.values.items() %}{{ k }} = {{ pm(x, c.standard_errors.get(k)) }}{% if not loop.last %}; {% endif %}{% endfor %}</td>
 <td class="num">{{ fmt(c.error_after) }}</td><td class="num">{{ fmt(c.criterion_difference, 6) }}</td></tr>
 {% endfor %}</table>

@@ -250,19 +250,11 @@ async function compare() {
   }
 }
 
-/** Why a candidate is rejected (it must not be accepted without a confirmation), or "" when it is not:
- *  the server's own reason when it gives one, else the rules of the ranking: it does not improve the
- *  criterion, does not reduce the error, or its values cannot be identified from these logs. */
+/** Why a candidate is rejected (accepting it needs a confirmation), or "": the diagnosis API decides
+ *  (CandidateOut.rejected, rejection_reason). */
 export function rejection(c) {
-  const own = pick(c, "rejected_reason", "rejection_reason", "rejection");
-  if (typeof own === "string" && own) return own;
-  if (c.rejected === true) return "rejected by the diagnosis";
-  if (c.rejected === false) return "";
-  const dc = pick(c, "criterion_difference", "delta_bic");
-  if (dc !== undefined && dc >= 0) return `makes the criterion worse (Δ ${dc > 0 ? "+" : ""}${fmt(dc, 5)})`;
-  if (c.error_reduction !== undefined && c.error_reduction !== null && c.error_reduction <= 0) return "does not reduce the error";
-  if (c.identifiability && c.identifiability.identifiable === false) return "its values cannot be identified from these logs";
-  return "";
+  if (!c.rejected) return "";
+  return c.rejection_reason || "rejected by the diagnosis";
 }
 
 /** "name = 11.000 ± 0.021" per fitted value; the candidate's own name is not repeated in front of its values. */
