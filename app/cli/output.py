@@ -77,3 +77,27 @@ def csv_text(header: list[str], rows: list[list[Any]]) -> str:
 def complex_text(z: complex, digits: int = 4) -> str:
     """``-1.234 + 5.678j``"""
     return f"{z.real:.{digits}g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.{digits}g}j"
+
+
+def pm_text(x: float | None, se: float | None) -> str:
+    """``x ± se`` with the standard error to one significant digit (two when it starts with 1 or 2) and
+    ``x`` to the same decimal place.
+
+    >>> pm_text(2.1, 5e-4)
+    '2.1000 ± 0.0005'
+    >>> pm_text(11.0, 0.021)
+    '11.000 ± 0.021'
+    >>> pm_text(21690.0, 62.0)
+    '21690 ± 60'
+    """
+    if x is None or not math.isfinite(x):
+        return "-"
+    if se is None or not math.isfinite(se) or se <= 0:
+        return f"{x:.4g}"
+    exponent = math.floor(math.log10(se))
+    lead = int(se / 10 ** exponent + 1e-9)
+    decimals = -(exponent - (1 if lead <= 2 else 0))
+    if decimals > 0:
+        return f"{x:.{decimals}f} ± {se:.{decimals}f}"
+    step = 10 ** (-decimals)
+    return f"{round(x / step) * step:.0f} ± {round(se / step) * step:.0f}"

@@ -23,7 +23,7 @@ from ttw_core.stability import EigenSweep, eigen_sweep, mode_shapes
 from ttw_core.units import kmh_to_mps, mps_to_kmh
 
 from .args import CliError, Vehicle, expand_speeds_kmh, parse_overrides, parse_speeds, resolve_vehicle
-from .output import complex_text, csv_text, emit, emit_json, table
+from .output import complex_text, csv_text, emit, emit_json, pm_text, table
 
 #: Rows of ``simulate``'s table between its extrema and pulse rows (``--every N`` sets a fixed step instead).
 SIMULATE_EVEN_ROWS = 30
@@ -33,30 +33,6 @@ SIMULATE_EXTREMA_PER_CHANNEL = 4
 
 def vehicle_of(args) -> Vehicle:
     return resolve_vehicle(args.preset, args.model, parse_overrides(args.set, args.params_file))
-
-
-def pm_text(x: float | None, se: float | None) -> str:
-    """``x ± se`` with the standard error to one significant digit (two when it starts with 1 or 2) and
-    ``x`` to the same decimal place.
-
-    >>> pm_text(2.1, 5e-4)
-    '2.1000 ± 0.0005'
-    >>> pm_text(11.0, 0.021)
-    '11.000 ± 0.021'
-    >>> pm_text(21690.0, 62.0)
-    '21690 ± 60'
-    """
-    if x is None or not math.isfinite(x):
-        return "-"
-    if se is None or not math.isfinite(se) or se <= 0:
-        return f"{x:.4g}"
-    exponent = math.floor(math.log10(se))
-    lead = int(se / 10 ** exponent + 1e-9)
-    decimals = -(exponent - (1 if lead <= 2 else 0))
-    if decimals > 0:
-        return f"{x:.{decimals}f} ± {se:.{decimals}f}"
-    step = 10 ** (-decimals)
-    return f"{round(x / step) * step:.0f} ± {round(se / step) * step:.0f}"
 
 
 # -- eigenvalue sweeps -------------------------------------------------------------------

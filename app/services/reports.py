@@ -30,6 +30,7 @@ from ttw_core import __version__ as ttw_version
 from ..db.models import Comparison, Diagnosis, TrackLog, Vehicle
 from ..schemas.reports import (Report, ReportCandidate, ReportComparison, ReportDiagnosis, ReportHistoryPoint,
                                ReportLogError, ReportPole, ReportSoftware, ReportVersion)
+from ..cli.output import pm_text
 from .errors import NotFound
 from .validation import rejection
 
@@ -175,26 +176,6 @@ def fmt(x: Any, digits: int = 4) -> str:
     if x is None:
         return "-"
     return f"{x:.{digits}g}"
-
-
-def pm(x: Any, se: Any) -> str:
-    """``x ± se``, the standard error to one significant digit (two when it starts with 1 or 2), x alike.
-
-    >>> pm(2.1, 5e-4), pm(21690.0, 62.0), pm(1.4, None)
-    ('2.1000 ± 0.0005', '21690 ± 60', '1.4')
-    """
-    x, se = _finite(x), _finite(se)
-    if x is None:
-        return "-"
-    if se is None or se <= 0:
-        return fmt(x)
-    exponent = math.floor(math.log10(se))
-    lead = int(se / 10 ** exponent + 1e-9)
-    decimals = -(exponent - (1 if lead <= 2 else 0))
-    if decimals > 0:
-        return f"{x:.{decimals}f} ± {se:.{decimals}f}"
-    step = 10 ** (-decimals)
-    return f"{round(x / step) * step:.0f} ± {round(se / step) * step:.0f}"
 
 
 def _figures(report: Report) -> dict[str, dict[str, Any]]:
@@ -356,7 +337,7 @@ steering-impulse test of Sect. 4 and the Eq. 9 fit of its free decay.</p>
 @lru_cache(maxsize=1)
 def _template():
     env = Environment(autoescape=select_autoescape(default=True, default_for_string=True))
-    env.globals.update(fmt=fmt, pm=pm)
+    env.globals.update(fmt=fmt, pm=lambda x, se: pm_text(_finite(x), _finite(se)))
     return env.from_string(TEMPLATE)
 
 

@@ -12,7 +12,8 @@ import pytest
 
 from app.cli import DEFAULT_PRESET, main, parse_overrides, parse_speeds
 from app.cli.args import expand_speeds_kmh
-from app.cli.studies import pm_text, shown_rows
+from app.cli.output import pm_text
+from app.cli.studies import shown_rows
 
 
 def test_parse_speeds():
