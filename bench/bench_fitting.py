@@ -8,14 +8,16 @@ Run standalone::
 
 The realistic-log case (``--realistic N``, default 54) uses the generator of the
 tests (``tests/core/fitting/realistic_logs.py``: the sharp71 truth by DOP853, an
-unknown hit, offset, drift, 12-bit quantisation, 1.5 % white noise, the capsize
-creep, no torque channel; 30-100 km/h over the three trails). Ours is the fully
-automatic ``fit_log`` (window, order, real terms, noise model, delta and phi_l
+unknown hit, offset, drift, 12-bit quantisation, 1.5 % white or AR(1) noise, the
+capsize creep, no torque channel; 30-100 km/h over the three trails). Ours is the
+fully automatic ``fit_log`` (window, order, real terms, noise model, delta and phi_l
 jointly); the peer is ``curve_fit`` of two damped modes plus a drift from an FFT
-guess on each channel, on *our* automatic window (a help the peer would not have
-alone), weave taken from the channel where it matches best. Success: weave and
-wobble both resolved within 5 % (frequency) and 20 % (decay rate) of the truth's
-eigenvalues.
+guess on each channel, told K = 2, on *our* automatic window (a help the peer would
+not have alone); its modes counted from the channel where each matches the truth
+best (which only the truth can tell) and, fairly, from the steer channel alone.
+Success: weave and wobble both resolved (ours) within 5 % (frequency) and 20 %
+(decay rate) of the truth's eigenvalues. The line also counts the logs that carry
+both modes by their Cramer-Rao bounds (``tests/core/fitting/realistic_crlb.py``).
 
 The peer is ``scipy.optimize.curve_fit`` (MINPACK Levenberg-Marquardt, numerical
 Jacobian) of the same model - K damped cosines ``A e^{-sigma t} cos(2 pi f t + phi)``
@@ -361,8 +363,15 @@ def timed(fn, repeat):
 
 
 def realistic(n_logs: int, noise: str = "white") -> None:
-    """Success rate and time per log on the realistic generator, ours against the peer."""
+    """Success rate and time per log on the realistic generator, ours against the peer, and the data's limit.
+
+    Besides the issue's success rate, each log's Cramer-Rao bound of the weave and the wobble
+    (``tests/core/fitting/realistic_crlb.py``: window from the pulse's end, rates of the real roots free,
+    quantisation left out, so a lower bound) says whether the log carries them: "carried" when the
+    5 % / 20 % tolerances are at least two bounds of frequency and decay rate.
+    """
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core" / "fitting"))
+    from realistic_crlb import mode_crlb
     from realistic_logs import log_set, mode_error
     from ttw_core.fitting import fit_log
 
@@ -378,27 +387,38 @@ def realistic(n_logs: int, noise: str = "white") -> None:
         return all(good)
 
     logs = log_set(n_logs, seed=0, noise=noise)
-    ours_ok = peer_ok = 0
+    ours_ok = peer_ok = peer_steer_ok = carried = ours_carried_ok = peer_carried_ok = 0
     ours_t, peer_t = [], []
     for log, truth in logs:
+        bounds = mode_crlb(truth, float(log.time_s[-1]))
+        carries = all(b[0] <= 0.025 and b[1] <= 0.10 for b in bounds.values())
         t0 = time.perf_counter()
         fit = fit_log(log)
         ours_t.append(time.perf_counter() - t0)
-        ours_ok += fit.converged and ok([(m.frequency_hz, m.decay_rate_per_s) for m in fit.resolved_modes], truth)
+        good = fit.converged and ok([(m.frequency_hz, m.decay_rate_per_s) for m in fit.resolved_modes], truth)
         sel = (log.time_s >= fit.window[0] - 1e-9) & (log.time_s <= fit.window[1] + 1e-9)
         tau = log.time_s[sel] - log.time_s[sel][0]
         t0 = time.perf_counter()
-        pairs = []
+        per_channel = {}
         for name in ("steer_angle", "tilt_lever_angle"):
             r = peer_fit(tau, log.channels[name][sel], 2, 2)
-            if r is not None:
-                pairs += list(r[0])
+            per_channel[name] = [] if r is None else list(r[0])
         peer_t.append(time.perf_counter() - t0)
-        peer_ok += ok(pairs, truth)
+        # "best channel": each mode from whichever channel's fit lies nearer the truth (a choice only the truth
+        # can make); "steer channel": both modes from the steer angle's fit.
+        peer_good = ok(per_channel["steer_angle"] + per_channel["tilt_lever_angle"], truth)
+        ours_ok += good
+        peer_ok += peer_good
+        peer_steer_ok += ok(per_channel["steer_angle"], truth)
+        carried += carries
+        ours_carried_ok += carries and good
+        peer_carried_ok += carries and peer_good
     print(f"realistic logs ({n_logs}, {noise} noise, 30-100 km/h, ttw_ct15/29/46): "
           f"ours {ours_ok}/{n_logs} = {ours_ok / n_logs:.0%} in {np.median(ours_t) * 1e3:.0f} ms/log (median); "
-          f"curve_fit from an FFT guess {peer_ok}/{n_logs} = {peer_ok / n_logs:.0%} in "
-          f"{np.median(peer_t) * 1e3:.0f} ms/log (both channels)")
+          f"curve_fit from an FFT guess, best channel {peer_ok}/{n_logs} = {peer_ok / n_logs:.0%}, steer channel "
+          f"{peer_steer_ok}/{n_logs} = {peer_steer_ok / n_logs:.0%}, in {np.median(peer_t) * 1e3:.0f} ms/log "
+          f"(both channels); logs that carry both modes (Cramer-Rao): {carried}/{n_logs}, of which ours "
+          f"{ours_carried_ok}, curve_fit best channel {peer_carried_ok}")
 
 
 def main(argv=None):

@@ -1,11 +1,14 @@
 """The Eq. 9 fit: decaying exponentials fitted to a free decay (Amati et al. 2011, Sect. 5, Figs. 14-15).
 
 Modules: :mod:`.window` (the hit, the free-decay window, window checks),
-:mod:`.basis` (the model as a separable basis), :mod:`.pencil` (matrix-pencil
-starting values), :mod:`.varpro` (variable-projection least squares),
-:mod:`.noise` (AR noise model, prewhitening, effective sample size),
-:mod:`.whiteness` (Ljung-Box), :mod:`.result` (frozen results), :mod:`.eq9`
-(:func:`fit_decay`, :func:`fit_log`).
+:mod:`.inputs` (the fit's record and options, block averaging for the order
+search), :mod:`.basis` (the model as a separable basis), :mod:`.pencil`
+(matrix-pencil poles), :mod:`.starts` (starting values), :mod:`.varpro`
+(variable-projection least squares), :mod:`.order` (valid fits, the choice of K
+and R), :mod:`.noise` (AR noise model, prewhitening, effective sample size),
+:mod:`.whiteness` (Ljung-Box), :mod:`.rules` (the "not resolved" rule),
+:mod:`.assemble` (covariance and result), :mod:`.result` (frozen results),
+:mod:`.eq9` (:func:`fit_decay`, :func:`fit_log`).
 """
 
 from .eq9 import RESOLUTION_RULES, fit_decay, fit_log

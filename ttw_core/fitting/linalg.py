@@ -71,3 +71,15 @@ class GramSolver:
         d = self.d[:, None] if B.ndim == 2 else self.d
         z = np.linalg.solve(self.c, B / d)
         return np.linalg.solve(self.c.T, z) / d
+
+
+def se_of(var: float) -> float:
+    """Standard error from a variance: ``sqrt(var)``, inf when the variance is not finite or negative."""
+    return float(np.sqrt(var)) if np.isfinite(var) and var >= 0 else float("inf")
+
+
+def quad_form(g: np.ndarray, cov: np.ndarray) -> float:
+    """``g^T cov g`` (delta-method variance), inf when ``cov`` holds a non-finite entry."""
+    if not np.all(np.isfinite(cov)):
+        return float("inf")
+    return float(g @ cov @ g)

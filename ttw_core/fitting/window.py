@@ -179,7 +179,12 @@ def _rate(y: np.ndarray, dt: float, window_s: float = RATE_WINDOW_S) -> tuple[np
     if w >= y.size:
         return np.gradient(y, dt), sig_y * math.sqrt(2.0) / dt
     h = savgol_coeffs(w, 2, deriv=1, delta=dt)
-    return savgol_filter(y, w, 2, deriv=1, delta=dt), sig_y * float(np.sqrt(np.sum(h ** 2)))
+    r = savgol_filter(y, w, 2, deriv=1, delta=dt)
+    # The first and last half-windows are one-sided polynomial extrapolations, several times noisier than
+    # the interior (on a quantised quiet start they exceeded half a small hit's rate): no hit is sought there.
+    r[:w // 2] = 0.0
+    r[r.size - w // 2:] = 0.0
+    return r, sig_y * float(np.sqrt(np.sum(h ** 2)))
 
 
 def _burst_s(r: np.ndarray, rmax: float, dt: float) -> float:

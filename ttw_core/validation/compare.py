@@ -31,6 +31,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..fitting import fit_log
 from ..fitting.window import free_decay_window
 from ..io.logs import TrackLog
 from ..models.base import Model
@@ -210,7 +211,7 @@ def comparison_from_fit(fit: JointFitResult, logs: Sequence[TrackLog], channels:
                                                float(np.sqrt(np.mean(rf[sel] ** 2)) / noise)))
             peaks[name] = spectrum_peaks(rf, log.sample_rate_hz)
             lb[name] = ljung_box(rf / noise)[1] if rf.size > 50 else math.nan
-        modes = _mode_comparisons(model, log) if fit_modes else ()
+        modes = mode_comparisons(model, log) if fit_modes else ()
         log_cmps.append(LogComparison(log.name, log.speed_mps, pulse, tuple(chans), tuple(modes), tuple(windows),
                                       peaks, lb, float(t_free), t, measured, simulated))
     total = float(np.mean([c.nrmse for lc in log_cmps for c in lc.channels]))
@@ -220,9 +221,10 @@ def comparison_from_fit(fit: JointFitResult, logs: Sequence[TrackLog], channels:
                       floor, _failures(log_cmps), fit)
 
 
-def _mode_comparisons(model: Model, log: TrackLog) -> list[ModeComparison]:
-    from ..fitting import fit_log
-
+def mode_comparisons(model: Model, log: TrackLog) -> list[ModeComparison]:
+    """Each resolved mode of the log's automatic Eq. 9 fit against the model's nearest oscillatory eigenvalue
+    at the log's speed: the differences in frequency [Hz] and real part [1/s] over the fit's standard errors
+    (z-scores; significant when either |z| > ``Z_SIGNIFICANT``). Empty when the log does not fit."""
     try:
         fit = fit_log(log)
     except (ValueError, RuntimeError):   # a log too short or too noisy for Eq. 9: no pole comparison

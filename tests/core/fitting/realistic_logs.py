@@ -40,6 +40,8 @@ POT_RANGE_RAD = math.radians(110.0)
 ADC_BITS = 12
 LEVER_RATIO = 5.0 / 6.0
 PRESETS = ("ttw_ct15", "ttw_ct29", "ttw_ct46")
+#: Sensor noise sd as a fraction of the channel's clean peak.
+NOISE_FRACTION = 0.015
 
 
 @dataclass(frozen=True)
@@ -85,7 +87,7 @@ def _ar1(rng, n, sd, rho):
 
 
 def make_log(seed: int, preset: str, speed_kmh: float, *, noise: str = "white", rho: float = 0.9,
-             duration_s: float = 4.0, noise_fraction: float = 0.015) -> tuple[TrackLog, Truth]:
+             duration_s: float = 4.0, noise_fraction: float = NOISE_FRACTION) -> tuple[TrackLog, Truth]:
     """One realistic log and its truth (deterministic in ``seed``)."""
     rng = np.random.default_rng(seed)
     model = _model(preset)

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from ttw_core.fitting import fit_decay
+from ttw_core.fitting import fit_decay, fit_log
 
 DT = 1e-3
 T = np.arange(3000) * DT
@@ -74,3 +74,47 @@ def test_ordinary_least_squares_on_coloured_noise_is_flagged_inflated_and_less_p
     assert float(note.split("sqrt(N / N_eff) = ")[1].split()[0]) > 2.0
     assert any("AR(1)" in n or "AR(2)" in n for n in gls.notes)
     assert not any("inflated" in n for n in gls.notes)
+
+
+# --- the realistic generator (tests/core/fitting/realistic_logs.py) --------------------------------------------
+# One vehicle and speed whose weave and wobble every log carries (the wobble's Cramer-Rao bound on frequency is
+# about 1 % with white and 2 % with AR(1) noise), many logs: each seed draws its own hit (time, size, sign and
+# length), offset, drift and noise. The fit is the automatic one (window, order, real terms, noise model).
+REALISTIC = ("ttw_ct29", 70.0)
+
+
+def _realistic_coverage(n_seeds: int, noise: str, seed0: int = 0):
+    """(2, 2) fraction of logs whose 95 % interval contains the truth (rows weave, wobble; columns frequency,
+    decay rate); a mode the fit did not find counts as not covered."""
+    from realistic_logs import make_log
+
+    hits = np.zeros((2, 2))
+    for seed in range(seed0, seed0 + n_seeds):
+        log, truth = make_log(10_000 + seed, *REALISTIC, noise=noise)
+        fit = fit_log(log)
+        assert fit.converged, (seed, fit.notes)
+        for k, pole in enumerate((truth.weave, truth.wobble)):
+            f, s = pole.imag / (2 * math.pi), -pole.real
+            near = [m for m in fit.modes if abs(m.frequency_hz - f) < 0.3 * f]
+            if not near:
+                continue
+            m = min(near, key=lambda m: abs(m.frequency_hz - f))
+            hits[k, 0] += abs(m.frequency_hz - f) <= 1.96 * m.frequency_hz_se
+            hits[k, 1] += abs(m.decay_rate_per_s - s) <= 1.96 * m.decay_rate_per_s_se
+    return hits / n_seeds
+
+
+@pytest.mark.parametrize("noise", ["white", "ar1"])
+def test_realistic_logs_95_percent_intervals_small(noise):
+    """Default run: 25 logs; every interval must cover the truth on at least 18 (measured: see the slow test)."""
+    cover = _realistic_coverage(25, noise, seed0=500)
+    assert np.all(cover >= 0.72), cover
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="target 90-98 % not met on the realistic generator: measured (200 logs) "
+                                       "white weave 86 % / 85.5 %, wobble 90.5 % / 91.5 % (frequency / decay rate)")
+@pytest.mark.parametrize("noise", ["white", "ar1"])
+def test_realistic_logs_95_percent_intervals_200_seeds(noise):
+    cover = _realistic_coverage(200, noise)
+    assert np.all(cover >= 0.90) and np.all(cover <= 0.98), cover

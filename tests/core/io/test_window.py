@@ -36,6 +36,15 @@ def test_hit_and_window_on_realistic_logs(noise):
         assert w.describe().startswith(f"free decay {w.start_s:.3f}")
 
 
+def test_a_noisy_quantised_first_sample_is_not_the_hit():
+    """Found by the coverage study: on this log the Savitzky-Golay rate's one-sided extrapolation at the record's
+    first sample (quantised quiet pre-trigger) was above half the small hit's peak rate, and the hit was taken at
+    t = 0. The first and last half-windows of the rate are no longer searched."""
+    log, truth = make_log(10_030, "ttw_ct29", 70.0)
+    imp = io.detect_impulse(log)
+    assert truth.hit_time_s <= imp.time_s <= truth.hit_time_s + truth.pulse_duration_s, imp
+
+
 def test_window_ends_when_only_drift_and_noise_are_left():
     log, truth = make_log(3, "ttw_ct29", 40.0, duration_s=9.0)     # weave sigma ~3 1/s: gone after ~3 s
     w = io.decay_window(log)

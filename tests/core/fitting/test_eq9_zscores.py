@@ -1,0 +1,44 @@
+"""The comparison's pole z-scores (``ttw_core.validation.compare``) on coloured noise (issue 11).
+
+The realistic logs (:mod:`realistic_logs`) are compared with the very model that made them, so every true
+difference is zero and each z-score ``(model - fitted) / se`` should be a standard normal draw when the fit's
+standard errors hold. With plain least-squares errors on AR(1) noise (rho = 0.9) the issue measured standard
+errors of 0.23-0.28 of the scatter, i.e. |z| > 3 "significant pole differences" on most logs.
+Speeds 55-100 km/h, where both modes are resolved (below, the wobble is often not, and is not compared).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from realistic_logs import _model, log_set
+from ttw_core.validation.compare import Z_SIGNIFICANT, mode_comparisons
+
+
+def _zscores(n_logs: int, noise: str, seed: int):
+    z, significant = [], []
+    for log, truth in log_set(n_logs, seed=seed, speeds_kmh=(55.0, 100.0), noise=noise):
+        for m in mode_comparisons(_model(truth.preset), log):
+            z += [m.z_frequency, m.z_real_part]
+            significant.append((log.name, m.label) if m.significant else None)
+    return np.array(z), [s for s in significant if s]
+
+
+@pytest.mark.parametrize("noise", ["white", "ar1"])
+def test_pole_zscores_between_a_model_and_its_own_logs_stay_small(noise):
+    """4 logs, about 16 z-scores, none beyond 4 (a standard normal exceeds 4 with probability 6e-5; with
+    standard errors 0.25 of the scatter, as plain least squares gave on AR(1) noise, most would)."""
+    z, _ = _zscores(4, noise, seed=606)
+    assert z.size >= 12 and np.all(np.abs(z) <= 4.0), z
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("noise", ["white", "ar1"])
+def test_pole_zscores_are_standard_normal_on_coloured_noise(noise):
+    """30 logs, about 120 z-scores: their sd within 0.7-1.4 and at most 3 % beyond |z| > 3 (a standard normal
+    has 0.27 %)."""
+    z, significant = _zscores(30, noise, seed=707)
+    assert z.size >= 100, z.size
+    assert 0.7 < float(np.std(z)) < 1.4, float(np.std(z))
+    assert np.mean(np.abs(z) > Z_SIGNIFICANT) <= 0.03, (significant, z)
