@@ -3,7 +3,7 @@
 Importing this module builds no engine and touches no database: the lifespan creates the
 data directory, the engine, upgrades the schema to head (Alembic), purges cached results of
 other package versions, marks interrupted jobs failed and starts the job pool.
-``/`` and ``/static`` are reserved for the dashboard.
+``/`` and ``/static`` are the dashboard, ``/docs`` the API documentation.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ from fastapi.middleware.cors import CORSMiddleware
 from .api.errors import register_exception_handlers
 from .api.middleware import AccessMiddleware, BodySizeLimitMiddleware, JsonDepthMiddleware
 from .api.router import API_PREFIX, api_router
-from .api.routes import ui as dashboard_ui  # dashboard (issue 7): `/` and `/static`
+from .api.routes import docs as api_docs
+from .api.routes import ui as dashboard_ui
 from .core.config import MB, Settings, get_settings
-from .services.results import package_version
+from .services.tasks import package_version
 
 log = logging.getLogger("app")
 
@@ -29,7 +30,10 @@ Stability and validation studies of tilting vehicles (Amati et al. 2011, VSD 49(
 * Speeds are km/h in every request and response; everything else is SI (names carry units).
 * Every analysis, simulation and fit is stored, keyed by a content hash of (model, parameters,
   request, package version): an identical request answers `cached: true` without recomputing.
-* Long work answers **202** with a job id; poll `GET /api/v1/jobs/{id}`.
+* Long work answers **202** with a job id (always with `?background=true`; without it, above the documented size
+  of a synchronous answer); poll `GET /api/v1/jobs/{id}`, whose `result` has the schema of the 200 answer.
+* Every collection answers `{items, total, limit, offset}` (`?limit=&offset=`). Ids: stored records (vehicles,
+  logs, comparisons) are integers; jobs 32 hex digits; content-addressed results (diagnoses, studies) 64.
 * When the server has `TTW_API_TOKEN` set, POST/PUT/DELETE need `Authorization: Bearer <token>` (checked
   before the body is read: 401 comes before 413/422). With `TTW_API_TOKEN_READS=true` GETs need a token too;
   a read-only token (`TTW_API_READ_TOKEN`) may GET and run analyses (root locus, decay rate, mode shapes,
@@ -54,7 +58,7 @@ def _build_services(settings: Settings):
     from .db import migrate
     from .db.session import create_database
     from .services.container import Services
-    from .services.jobs import JobManager
+    from .services.jobs import JobManager, default_dask_workers
     from .services.results import ResultStore
 
     settings.resolved_data_dir.mkdir(parents=True, exist_ok=True)
@@ -67,7 +71,9 @@ def _build_services(settings: Settings):
         store.purge_other_versions()
         jobs = JobManager(db, store, workers=settings.job_workers, short_workers=settings.short_job_workers,
                           short_s=settings.short_job_s, heartbeat_s=settings.job_heartbeat_s,
-                          exclusive=settings.workers == 1, processes=settings.job_processes)
+                          exclusive=settings.workers == 1, processes=settings.job_processes,
+                          engine=settings.job_engine, dask_scheduler=settings.dask_scheduler,
+                          dask_workers=settings.dask_workers or default_dask_workers(settings.workers))
         jobs.start()
     except Exception:
         db.dispose()
@@ -103,7 +109,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """A configured application (no I/O until its lifespan starts)."""
     settings = settings or get_settings()
     app = FastAPI(title="ttw", version=package_version(), description=DESCRIPTION, openapi_tags=TAGS,
-                  lifespan=lifespan, generate_unique_id_function=_operation_id)
+                  lifespan=lifespan, generate_unique_id_function=_operation_id,
+                  docs_url=None, redoc_url=None)   # /docs is served offline by app.api.routes.docs
     app.state.settings = settings
     app.state.services = None
     register_exception_handlers(app)
@@ -121,7 +128,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type"])
     app.include_router(api_router)
-    app.include_router(dashboard_ui.router)  # dashboard (issue 7): `/` and `/static`
+    app.include_router(api_docs.router)   # /docs with Swagger UI's assets from a package, never a CDN
+    app.include_router(dashboard_ui.router)   # the dashboard: `/` and `/static`
     return app
 
 

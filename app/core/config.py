@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -80,6 +80,10 @@ class Settings(BaseSettings):
     short_job_s: float = Field(5.0, gt=0)
     #: Comparisons of logs with more samples than this in total run as background jobs (202).
     sync_comparison_samples: int = Field(50_000, ge=1)
+    #: Most parameter sets one parameter study may analyse (grid points, or samples with the AB rows of
+    #: the Saltelli design), and most eigen-analyses (sets x speeds); 422 above, naming the field.
+    max_study_points: int = Field(200_000, ge=1)
+    max_study_eigen_analyses: int = Field(20_000_000, ge=1)
     #: Request threads that may compute at once (parse an upload, run a synchronous analysis or
     #: comparison); the others wait on a semaphore without holding the GIL, so the event loop and
     #: /health stay responsive under many clients. About the number of cores.
@@ -97,6 +101,14 @@ class Settings(BaseSettings):
     max_json_depth: int = Field(32, ge=4)
     max_error_items: int = Field(20, ge=1)
     job_heartbeat_s: float = Field(5.0, gt=0, description="Interval at which running jobs are marked alive")
+    #: Where long background jobs run: ``dask`` (default: a Dask LocalCluster started with the service,
+    #: or the cluster at ``dask_scheduler``) or ``local`` (the service's own worker processes or threads,
+    #: see ``job_processes``). Short jobs always run locally (see ``app.services.jobs``).
+    job_engine: Literal["dask", "local"] = "dask"
+    #: Address of an existing Dask scheduler (``tcp://host:8786``); unset: a LocalCluster is started.
+    dask_scheduler: str | None = None
+    #: Worker processes of the LocalCluster (default: the CPUs available / ``workers``, at least 1).
+    dask_workers: int | None = Field(None, ge=1, le=256)
     #: In-process LRU in front of the result table: entries (0 disables it) and size [MB].
     memory_cache_entries: int = Field(256, ge=0)
     memory_cache_mb: float = Field(64.0, ge=0)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import time
 import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -23,9 +22,9 @@ from fastapi.testclient import TestClient  # noqa: E402
 
 from app.core.config import Settings, get_settings  # noqa: E402
 from app.main import create_app  # noqa: E402
+from pg import new_test_database, postgres_server, postgres_template  # noqa: E402,F401  (fixtures)
 
-API = "/api/v1"
-TOKEN = "s3cret-token-for-tests"
+from helpers import TOKEN  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -54,16 +53,22 @@ def migrated_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture
-def make_settings(tmp_path: Path, migrated_template: Path) -> Callable[..., Settings]:
+def make_settings(tmp_path: Path, migrated_template: Path, new_test_database) -> Callable[..., Settings]:
     counter = iter(range(1000))
 
     def make(**overrides: Any) -> Settings:
         data_dir = tmp_path / f"data{next(counter)}"
         data_dir.mkdir()
-        shutil.copy(migrated_template, data_dir / "ttw.sqlite3")
-        # Jobs run in threads here (tests monkeypatch computations); the real-server tests use processes.
-        values: dict[str, Any] = {"data_dir": data_dir, "job_workers": 2, "job_heartbeat_s": 0.5,
-                                  "job_processes": False}
+        values: dict[str, Any] = {}
+        url = new_test_database()   # PostgreSQL with TTW_TEST_POSTGRES=1 (tests/app/pg.py), else SQLite
+        if url is None:
+            shutil.copy(migrated_template, data_dir / "ttw.sqlite3")
+        else:
+            values["database_url"] = url
+        # Jobs run in threads here (tests monkeypatch computations); the real-server tests use processes,
+        # the Dask tests (tests/app/services/test_dask*.py) a LocalCluster of their own.
+        values.update({"data_dir": data_dir, "job_workers": 2, "job_heartbeat_s": 0.5,
+                       "job_processes": False, "job_engine": "local"})
         values.update(overrides)
         return Settings(**values)
     return make
@@ -117,25 +122,6 @@ def count_core_calls(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
     counting(simulation, "simulate")
     counting(fitting, "fit_log")
     return counts
-
-
-def wait_for_job(client: TestClient, url: str, timeout_s: float = 30.0) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout_s
-    while True:
-        body = client.get(url).json()
-        if body["state"] in ("succeeded", "failed", "cancelled") or time.monotonic() > deadline:
-            return body
-        time.sleep(0.02)
-
-
-def assert_422_at(response, *loc: Any) -> dict[str, Any]:
-    """The response is a 422 whose first error is at ``loc`` (a prefix of it)."""
-    assert response.status_code == 422, response.text
-    detail = response.json()["detail"]
-    assert isinstance(detail, list) and detail
-    locs = [tuple(item["loc"]) for item in detail]
-    assert any(l[: len(loc)] == tuple(loc) for l in locs), f"no error at {loc}: {locs}"
-    return response.json()
 
 
 @pytest.fixture(scope="session")

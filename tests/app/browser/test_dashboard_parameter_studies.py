@@ -3,18 +3,9 @@ uncertainty study (histogram, quantile table) and the advisor panel, each agains
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-ROOT = Path(__file__).resolve().parents[3]
-#: The two registrations this view needs in files its author does not own (requested in H-STUDY's report):
-#: the view in the dashboard's list, the job kinds in the computation table. Remove once both are in.
-_MISSING = [f for f, needle in (("app/static/js/main.js", "views/studies.js"),
-                                ("app/services/computations.py", "compute_parameter_study"))
-            if needle not in (ROOT / f).read_text()]
-pytestmark = [pytest.mark.browser, pytest.mark.timeout(240),
-              pytest.mark.skipif(bool(_MISSING), reason=f"parameter-study view not registered yet in {_MISSING}")]
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
 
 def _fill(page, values: dict[str, object]) -> None:

@@ -21,15 +21,6 @@ BODY = {"preset": "ttw_ct29", "parameters": {"steer_damping_Nms_per_rad": 5.0},
         "n_starts": 2}
 
 
-@pytest.fixture(autouse=True)
-def _registered(monkeypatch):
-    """The kinds' lines in app/services/computations.py (requested from its owner) stand in here."""
-    from app.services import computations
-    from app.services.design_advice import compute_design_advice
-
-    monkeypatch.setitem(computations.COMPUTATIONS, "design-advice", compute_design_advice)
-
-
 def _worst_wobble(c: float) -> float:
     p = get_preset("ttw_ct29")
     m = build_model(p.model, p.params.with_overrides(steer_damping_Nms_per_rad=c))

@@ -29,17 +29,6 @@ UNC = {"preset": "ttw_ct29", "kind": "uncertainty", "modes": ["weave", "wobble"]
                                           "low": 12, "high": 22}]}}
 
 
-@pytest.fixture(autouse=True)
-def _registered(monkeypatch):
-    """The kinds' lines in app/services/computations.py (requested from its owner) stand in here."""
-    from app.services import computations
-    from app.services.design_advice import compute_design_advice
-    from app.services.parameter_studies import compute_parameter_study
-
-    monkeypatch.setitem(computations.COMPUTATIONS, "parameter-study", compute_parameter_study)
-    monkeypatch.setitem(computations.COMPUTATIONS, "design-advice", compute_design_advice)
-
-
 def _run(client, body):
     r = client.post(URL, json=body)
     assert r.status_code == 202, r.text
