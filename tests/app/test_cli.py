@@ -184,6 +184,14 @@ def test_errors_exit_2_naming_the_field(argv, words, capsys):
     assert words in capsys.readouterr().err
 
 
+def test_fit_of_a_bad_file_names_the_problem(tmp_path, capsys):
+    path = tmp_path / "junk.csv"
+    path.write_text("a,b\n1,2\n")
+    assert main(["fit", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: junk.csv: ") and "time_s" in err
+
+
 def test_db_upgrade(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TTW_DATA_DIR", str(tmp_path / "d"))
     assert main(["db", "upgrade"]) == 0
