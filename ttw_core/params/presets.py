@@ -58,7 +58,7 @@ MEIJAARD2007_UNCERTAINTY: dict[str, Uncertainty] = {
     "trail_m": Uncertainty(0.005, "5 mm: the trail of a real bicycle, measured on its geometry"),
     "rear_body_Ixx_kgm2": Uncertainty(1.0, "10 %: roll inertia of rear frame plus rider (rider posture)"),
     "front_wheel_Iyy_kgm2": Uncertainty(0.028, "10 %: front wheel spin inertia (pendulum test)"),
-    "rear_wheel_Iyy_kgm2": Uncertainty(0.06, "10 %: rear wheel spin inertia (pendulum test)"),
+    "rear_wheel_Iyy_kgm2": Uncertainty(0.012, "10 %: rear wheel spin inertia (pendulum test; Meijaard 2007 Table 1: 0.12 kg m²)"),
 }
 
 
