@@ -760,7 +760,24 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
 LABEL_REFERENCE_SPEEDS_MPS: dict[str, np.ndarray] = {
     "sharp71_equivalent": np.linspace(6.0, 35.0, 16),
     "whipple_benchmark": np.linspace(0.5, 10.0, 20),
+    # the paper's range 5-120 km/h every 5 km/h: on the usual km/h grids these speeds are user
+    # speeds already (no extra eigen-decomposition), and the model's own label rule
+    # (ttw16_labels) recomputes eigenvectors at 24 speeds, not at every user speed
+    "ttw_multibody": np.arange(5.0, 120.0 + 1e-9, 5.0) / 3.6,
 }
+
+
+def _merge_speeds(grid: np.ndarray, extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted union of two speed grids [m/s], points of ``extra`` within 1e-9 m/s (relative) of
+    a ``grid`` point counted as that point; returns (union, index of each ``extra`` point in it)."""
+    idx = np.clip(np.searchsorted(grid, extra), 1, max(grid.size - 1, 1)) if grid.size > 1 else np.zeros(extra.size, int)
+    near = np.minimum(np.abs(extra - grid[idx - 1 if grid.size > 1 else idx]), np.abs(grid[idx] - extra))
+    new = extra[near > 1e-9 * np.maximum(np.abs(extra), 1.0)]
+    union = np.union1d(grid, new)
+    pos = np.clip(np.searchsorted(union, extra), 1, max(union.size - 1, 1)) if union.size > 1 else np.zeros(extra.size, int)
+    if union.size > 1:
+        pos = np.where(np.abs(union[pos - 1] - extra) <= np.abs(union[pos] - extra), pos - 1, pos)
+    return union, pos
 
 
 def _reference_speeds(model: Model) -> np.ndarray | None:
@@ -814,10 +831,10 @@ def eigen_sweep(model: Model, speeds_mps: Any, *, critical_speeds: bool = True) 
     ref = _reference_speeds(model)
     grid = _fill_gaps(v)
     if ref is not None:
-        grid = np.union1d(grid, ref)
+        grid, _ = _merge_speeds(grid, ref)
     grid, lam, vecs = _tracked_eig(model, grid)
     user_idx = np.searchsorted(grid, v)
-    ref_idx = np.searchsorted(grid, ref) if ref is not None else None
+    ref_idx = _merge_speeds(grid, ref)[1] if ref is not None else None
     names = model.state_names
     steer_index = names.index(model.steer_dof)
     raw = []
