@@ -30,16 +30,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def _register_study_kind() -> bool:
-    """The parameter-study kind in this process's table of computations (until its line is in
-    app/services/computations.py)."""
-    from app.services import computations
-    from app.services.parameter_studies import compute_parameter_study
-
-    computations.COMPUTATIONS.setdefault("parameter-study", compute_parameter_study)
-    return True
-
-
 def _wait(client, url: str, timeout_s: float = 3600) -> dict:
     deadline = time.monotonic() + timeout_s
     while True:
@@ -52,13 +42,11 @@ def _wait(client, url: str, timeout_s: float = 3600) -> dict:
 
 
 def _run(n_workers: int, args) -> dict[str, float]:
-    import cloudpickle
     from fastapi.testclient import TestClient
 
     from app.core.config import Settings
     from app.main import create_app
 
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         settings = Settings(data_dir=Path(tmp), job_engine="dask", dask_workers=n_workers, job_workers=2,
@@ -66,8 +54,6 @@ def _run(n_workers: int, args) -> dict[str, float]:
         with TestClient(create_app(settings)) as client:
             dask = client.app.state.services.jobs.dask.client
             dask.wait_for_workers(n_workers, timeout=120)
-            _register_study_kind()
-            dask.run(_register_study_kind)
             vid = client.post("/api/v1/studies/" + args.study + "/load", json={}).json()["vehicle_id"]
             body = {"vehicle_id": vid, "effects": args.effects, "recalibrate": args.recalibrate}
 

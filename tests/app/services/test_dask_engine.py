@@ -98,16 +98,6 @@ def test_a_diagnosis_through_the_rest_api_runs_on_the_cluster(dask_client, clust
     assert dask_client.get(f"{API}/diagnoses/{result['id']}").status_code == 200
 
 
-def _register_study_kind() -> bool:
-    """The parameter-study kind in this process's table of computations (its line in
-    app/services/computations.py is requested from that file's owner; until then, added here)."""
-    from app.services import computations
-    from app.services.parameter_studies import compute_parameter_study
-
-    computations.COMPUTATIONS.setdefault("parameter-study", compute_parameter_study)
-    return True
-
-
 def _pieces_on(dask_client_) -> dict[str, int]:
     """Tasks each worker has run so far (its log of finished task keys)."""
     def count(dask_worker) -> int:
@@ -118,8 +108,6 @@ def _pieces_on(dask_client_) -> dict[str, int]:
 def test_a_parameter_study_through_the_rest_api_spreads_its_points_over_both_workers(make_client, cluster):
     cl, dc = cluster
     _wait_workers(dc)
-    _register_study_kind()
-    dc.run(_register_study_kind)
     client = make_client(job_engine="dask", dask_scheduler=cl.scheduler_address, short_job_s=1e-9)
     before = _pieces_on(dc)
     body = {"preset": "ttw_ct29", "kind": "grid", "modes": ["weave", "wobble"],
