@@ -8,6 +8,8 @@ all but at most two.
 Measured (9 shipped studies): 7 have both rows for every log; ``hidden_steering_coulomb_friction`` (dry
 friction: not the linear decay Eq. 9 describes) has no row at 45 km/h and no wobble at 30 km/h, and
 ``hidden_tyre_relaxation_lag`` has no row at 20 km/h (below the 30-100 km/h the fit is tested on).
+``multibody_truth`` (added later): weave rows on 4 of 5 logs (its 30 km/h record holds 0.78 s of free decay,
+less than half a weave period), no wobble row (see ``WOBBLE_NOT_COMPARED``).
 """
 
 from __future__ import annotations
@@ -20,6 +22,10 @@ pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
 DATA = Path(__file__).resolve().parents[3] / "ttw_core" / "validation" / "data"
 STUDIES = sorted(p.parent.name for p in DATA.glob("*/study.json"))
+#: Studies whose measured wobble is no model mode's: the comparison (MATCH_FRACTION 50 %) does not pair them.
+#: multibody_truth (measured 2026-12-15): the 16-DOF truth's wobble fits at 3.6-4.0 Hz on the 45-90 km/h logs,
+#: the equivalent vehicle's is at 5.9-6.6 Hz (55-65 % away); the study exists to call for a model change.
+WOBBLE_NOT_COMPARED = {"multibody_truth"}
 
 
 @pytest.mark.parametrize("study", STUDIES)
@@ -27,7 +33,9 @@ def test_per_mode_table_is_filled_for_every_study(dash, study):
     server = dash.server
     if not (server.has("get", "/studies") and server.has("post", "/comparisons")):
         pytest.skip("this build of the service has no studies or comparisons endpoints")
-    if study not in {s["name"] for s in server.api("GET", "/studies")}:
+    listing = server.api("GET", "/studies")
+    items = listing["items"] if isinstance(listing, dict) else listing      # the {items, total} list envelope
+    if study not in {s["name"] for s in items}:
         pytest.skip(f"the service does not list the shipped study {study!r}")
     page = dash.page
     dash.open("validation", preset="ttw_ct29")
@@ -47,4 +55,6 @@ def test_per_mode_table_is_filled_for_every_study(dash, study):
     assert len(logs) == n_logs
     by_log = {name: {r[1] for r in rows if r[0] == name} for name in logs}
     assert sum("weave" in labels for labels in by_log.values()) >= max(1, n_logs - 1), by_log
+    if study in WOBBLE_NOT_COMPARED:
+        return
     assert sum("wobble" in labels for labels in by_log.values()) >= max(1, n_logs - 2), by_log
