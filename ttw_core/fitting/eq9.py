@@ -118,17 +118,21 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     sample size of the chosen fit's residual, ``N_eff ln(RSS/N) + P ln N_eff``
     (Geyer's initial positive sequence; N_eff = N for white residuals), so that
     structure left in the residual (quantisation of a small, slow signal) does
-    not buy extra modes; the lowest is chosen. If it holds modes with an
-    undetermined frequency (rule c) or an insignificant amplitude (rule e),
-    the best valid fit with that many fewer modes is taken instead. If no fit
-    is valid, the result has ``converged=False`` and the reason in ``notes``.
-    With the AR noise model the selection is repeated on the prewhitened
-    record (orders next to the first choice), where BIC's white-noise
+    not buy extra modes; the lowest is chosen. If no fit is valid, the
+    result has ``converged=False`` and the reason in ``notes``. With the AR
+    noise model the selection is repeated on the prewhitened record (orders
+    from one below to one above the first choice), where BIC's white-noise
     assumption holds.
 
     **Refit.** The chosen order is fitted again on the record itself (white
     noise first, then prewhitened by the AR model of that fit's residual); when that
     refit is not valid, the next valid orders of the search by BIC are tried.
+    Modes of the refit that the data do not show (amplitude below 5 standard
+    errors, or frequency known to no better than 50 %:
+    :func:`~ttw_core.fitting.rules.shows_mode`) are dropped by taking the best
+    valid order with that many fewer modes. A mode with a significant amplitude
+    but a frequency known only to, say, 10 % is kept and reported unresolved:
+    dropping it would leave its early energy to bias the other modes.
 
     **"Not resolved" rule** (:mod:`.rules`). A mode is reported ``resolved=True`` only if
     (a) the fit converged and its Fisher information is non-singular;

@@ -5,9 +5,10 @@ non-singular; (b) the window holds at least half a damped period,
 ``omega_d T >= pi``; (c) ``se(omega_d) / omega_d <= 5 %``; (d) ``se(sigma) <= 5 %
 of omega_n`` (the damping ratio known to about +-0.05); (e) its amplitude is
 significant on at least one channel, ``A / se(A) >= 5``; (f) ``omega_d`` is
-below 90 % of the Nyquist frequency. Tests (c) and (e) alone say that the data
-do not show the mode at all (the order search drops such modes); a real but
-heavily damped mode may fail (d) alone.
+below 90 % of the Nyquist frequency. The data do not show a mode at all when
+(e) fails or its frequency is known to no better than 50 % (:func:`shows_mode`;
+the order search drops such modes); a real but heavily damped mode may fail
+(c) or (d) and is kept, reported unresolved.
 """
 
 from __future__ import annotations
@@ -57,6 +58,8 @@ def mode_amplitudes(L: np.ndarray, cov: np.ndarray, k: int, lin_index) -> tuple[
 
 
 #: A mode whose frequency is known to no better than this (relative SE) is not shown by the data at all.
+#: (At 5 %, rule (c)'s limit, heavily damped wobbles that AR(1) noise leaves at 7-21 % were dropped, and the
+#: weave then took up their early energy: 6.5-10 % off in frequency on three of 54 realistic logs.)
 UNSHOWN_REL_SE_FREQUENCY = 0.5
 
 
