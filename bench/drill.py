@@ -199,7 +199,7 @@ class Drill:
                                       {"parameters": {"steer_damping_Nms_per_rad": rng.uniform(5, 30)}})
                     if s == 201:
                         with self.lock:
-                            self.versions.add((vid, body["number"]))
+                            self.versions.add((vid, body["version"]))
                 elif action in ("rl", "rl-bg"):
                     speeds = sorted(rng.sample(range(20, 121), rng.choice([3, 10, 40])))
                     path = "/analyses/root-locus" + ("?background=true" if action == "rl-bg" else "")
