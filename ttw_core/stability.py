@@ -10,7 +10,7 @@ Fig. 16 'decay rate' axis), ``frequency_hz = |omega| / 2 pi``, damping ratio
 Algorithm
 ---------
 1. Internal grid: the user's speeds, the model's label reference speeds and, where the
-   user's grid is coarser than ``TRACKING_MAX_STEP_MPS`` (0.25 m/s), multiples of that
+   user's grid is coarser than ``TRACKING_MAX_STEP_MPS`` (1 m/s), multiples of that
    step. All state matrices are built at once and decomposed by one batched LAPACK call
    (``numpy.linalg.eig`` on an (s, n, n) stack).
 2. Tracking: eigenvectors (unit 2-norm) of neighbouring speeds are matched by
@@ -18,9 +18,12 @@ Algorithm
    assignment; vectorised, with the Hungarian solve only where the greedy match
    is not a permutation). A step is bisected (up to ``TRACKING_MAX_REFINE`` levels,
    locally) where the match is doubtful: low eigenvector similarity, a root matched
-   far beyond its nearest neighbour, or a match that breaks the conjugate structure
+   far beyond its nearest neighbour, a match that breaks the conjugate structure
    in a way no split does (a pair member turning real while its conjugate stays
-   complex). Degenerate clusters (e.g. the two zero eigenvalues of the free lateral
+   complex), or roots changing kind (a pair splitting into two real roots, two real
+   roots merging, a pair moving farther than its distance to the real axis), so that a
+   pair is not continued across a split on another pair. A step holding a split and a
+   merge at once goes on to ``TRACKING_MAX_SPLIT_REFINE`` levels, until they are apart. Degenerate clusters (e.g. the two zero eigenvalues of the free lateral
    position and heading) are rotated onto the previous speed's vectors first.
    Tracking follows eigenvector continuity, not frequency order, so modes that cross
    in frequency keep their identity.
@@ -637,9 +640,13 @@ def _critical_speeds(model: Model, grid: np.ndarray, lam: np.ndarray, vecs: np.n
 TRACKING_MIN_SIMILARITY = 0.8
 #: Maximum number of bisection levels added between two user speeds.
 TRACKING_MAX_REFINE = 5
+#: Levels for a step holding a split and a merge together (kind (e) of :func:`_doubtful_pairs`):
+#: bisected until the two events fall in different steps (at most 2**-14 of the step).
+TRACKING_MAX_SPLIT_REFINE = 14
 #: Largest step [m/s] of the internal grid: coarser user grids are filled with multiples of
-#: it, so that tracking, splits and sign changes are resolved the same way on any grid.
-TRACKING_MAX_STEP_MPS = 0.25
+#: it. Finer steps are not filled: only doubtful steps are bisected (issue 15: a blanket
+#: 0.25 m/s grid cost 63 extra decompositions on the paper's 1 km/h sweep).
+TRACKING_MAX_STEP_MPS = 1.0
 
 
 def _fill_gaps(v: np.ndarray, step: float = TRACKING_MAX_STEP_MPS) -> np.ndarray:
@@ -654,20 +661,25 @@ def _fill_gaps(v: np.ndarray, step: float = TRACKING_MAX_STEP_MPS) -> np.ndarray
     return np.union1d(v, lat[near > 0.25 * step])
 
 
-def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray) -> np.ndarray:
+def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits: bool = False):
     """(m,) bool: steps (l0[k] -> l1[k], eigenvector similarity ``sim[k]``) whose match cannot be trusted.
 
     A step is doubtful when (a) some root has no neighbour with eigenvector similarity
     above ``TRACKING_MIN_SIMILARITY``; (b) a root is matched to a root more than three
     times farther than its nearest one at the next speed (roots passing close to each
-    other); or (c) the best match breaks the conjugate structure in a way no split does
+    other); (c) the best match breaks the conjugate structure in a way no split does
     (a pair member turns real while its conjugate stays complex, or a pair forms from
-    roots that were not both real).
+    roots that were not both real); or (d) roots change kind inside the step (a split or a
+    merge, or a pair moving farther than its distance to the real axis).
+
+    With ``with_splits``, also returns the (m,) steps of kind (e): kind changes that the
+    change in the number of real roots does not explain (a split and a merge in one step),
+    which :func:`_tracked_eig` refines up to ``TRACKING_MAX_SPLIT_REFINE`` levels.
     """
     m, n = l0.shape
     bad = sim.max(axis=2).min(axis=1) < TRACKING_MIN_SIMILARITY
     if m == 0:
-        return bad
+        return (bad, bad.copy()) if with_splits else bad
     dist = np.abs(l0[:, :, None] - l1[:, None, :])                              # (m, n, n)
     scale = np.maximum(np.max(np.abs(l1), axis=1), 1.0)
     perm = np.argmax(sim - dist / scale[:, None, None], axis=2)                 # (m, n) greedy match
@@ -675,6 +687,17 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray) -> np.ndarr
     step = dist[rows, np.arange(n)[None, :], perm]
     bad |= np.any(step > 3 * dist.min(axis=2) + 1e-7 * scale[:, None], axis=1)
     r0, r1all = np.abs(l0.imag) <= _real_tol(l0), np.abs(l1.imag) <= _real_tol(l1)
+    # (d) roots change kind inside the step: the number of real roots changes (a pair splits
+    # or two real roots merge), a matched root changes kind, or a matched pair moves farther
+    # than its distance to the real axis (it may touch the axis inside the step)
+    count_change = np.abs(r0.sum(axis=1) - r1all.sum(axis=1))
+    r1p = np.take_along_axis(r1all, perm, axis=1)
+    kind_change = np.sum(r0 != r1p, axis=1)
+    near_axis = ~r0 & ~r1p & (step > np.minimum(np.abs(l0.imag), np.abs(l1[rows, perm].imag)))
+    bad |= (count_change > 0) | (kind_change > 0) | np.any(near_axis, axis=1)
+    # (e) kind changes the count does not explain (a split and a merge in one step, which
+    # cancel in the count, as the 15 mm TTW's wobble pair at 14 km/h): bracketed deeper
+    split = kind_change != count_change
     kind = np.flatnonzero(np.any(r0 != np.take_along_axis(r1all, perm, axis=1), axis=1))
     for k in kind:                      # (c), only where roots change kind (few steps)
         p, a, b = perm[k], l0[k], l1[k]
@@ -699,7 +722,7 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray) -> np.ndarr
             elif not rb[j] and not ra[inv[cb[j]]]:   # a new pair from a real and a complex root
                 bad[k] = True
                 break
-    return bad
+    return (bad, split) if with_splits else bad
 
 
 def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -720,7 +743,7 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     va, vb = grid[bad], grid[bad + 1]
     la, lb, ua, ub = lam[bad], lam[bad + 1], vecs[bad], vecs[bad + 1]
     new_v, new_l, new_u = [], [], []
-    for _ in range(TRACKING_MAX_REFINE):
+    for level in range(TRACKING_MAX_SPLIT_REFINE):
         if va.size == 0:
             break
         mids = 0.5 * (va + vb)
@@ -731,7 +754,9 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
         l0, l1 = np.concatenate([la, lm]), np.concatenate([lm, lb])
         u0, u1 = np.concatenate([ua, um]), np.concatenate([um, ub])
         s01 = np.abs(np.matmul(np.conj(np.swapaxes(u0, 1, 2)), u1))
-        keep = np.flatnonzero(_doubtful_pairs(l0, l1, s01))
+        doubt, split = _doubtful_pairs(l0, l1, s01, with_splits=True)
+        # past TRACKING_MAX_REFINE levels only steps in which a root changes kind go on
+        keep = np.flatnonzero(doubt if level + 1 < TRACKING_MAX_REFINE else split)
         v0, v1 = np.concatenate([va, mids]), np.concatenate([mids, vb])
         va, vb, la, lb, ua, ub = v0[keep], v1[keep], l0[keep], l1[keep], u0[keep], u1[keep]
     if new_v:

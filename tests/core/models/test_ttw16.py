@@ -200,10 +200,6 @@ def test_fig13_labels_do_not_depend_on_the_speed_grid(preset):
             assert_allclose(got[lab][sel], ref[lab][sel], rtol=1e-8, atol=1e-8, err_msg=f"{preset} {grid} {lab}")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "ttw_core.stability tracking (not this model's labels): on 2.5 and 5 km/h grids the 15 mm set's "
-    "wobble, which turns into two real roots below about 13 km/h, is continued on another oscillatory "
-    "pair at 5-10 km/h (-37.9+49.1j at 10 km/h instead of the real -15.26 of the fine grids)"))
 def test_low_speed_wobble_of_the_15mm_set_on_coarse_grids():
     ref, got = _labelled("ttw16_ct15", "1"), _labelled("ttw16_ct15", "5")
     assert_allclose(got["wobble"][:2], ref["wobble"][:2], rtol=1e-8)
