@@ -253,8 +253,8 @@ class TrackLog:
                         self.speed_mps, self.castor_trail_m, self.notes, self.name, self.source_units)
 
 
-def log_from_file_units(t: np.ndarray, raw: dict[str, np.ndarray], suffixes: dict[str, str], *, speed_kmh, castor_trail_mm,
-               notes: str, name: str) -> TrackLog:
+def log_from_file_units(t: np.ndarray, raw: dict[str, np.ndarray], suffixes: dict[str, str], *, speed_kmh,
+                        castor_trail_mm, notes: str, name: str) -> TrackLog:
     """A TrackLog from a file's arrays in the file's units (``suffixes``: signal -> unit suffix), converted to SI;
     ``speed_kmh`` [km/h] required and ``castor_trail_mm`` [mm] optional, as read from the file or given."""
     if speed_kmh is None:
