@@ -263,20 +263,21 @@ def _track(lam: np.ndarray, vecs: np.ndarray, sim: np.ndarray | None = None) -> 
     # Degenerate clusters: only worth the cost where they exist.
     order = np.empty((s, n), dtype=int)
     order[0] = np.arange(n)
-    has_cluster = np.zeros(s, bool)
     diffs = np.abs(lam[:, :, None] - lam[:, None, :])
     np.einsum("kii->ki", diffs)[...] = np.inf
-    has_cluster = np.any(diffs < 1e-8 * max(scale, 1.0), axis=(1, 2))
+    in_cluster = np.any(diffs < 1e-8 * max(scale, 1.0), axis=2)                # (s, n)
     if sim is None:
         sim = _similarity(vecs)                                                # (s-1, n, n)
-    if has_cluster[1:].any():
-        # Only where the basis eig chose differs from the previous one.
-        q = sim.max(axis=1).min(axis=1)
-        fix = np.flatnonzero(has_cluster[1:] & (q < 0.99)) + 1
+    if in_cluster[1:].any():
+        # Only where the basis eig chose for a cluster differs from the previous one.
+        q = sim.max(axis=1)                                                    # (s-1, n) per new root
+        fix = np.flatnonzero(np.any(in_cluster[1:] & (q < 0.99), axis=1)) + 1
         for k in fix:
             vecs[k] = _align_degenerate(vecs[k - 1], lam[k], vecs[k], scale)
         if fix.size:
-            sim = _similarity(vecs)
+            steps = np.union1d(fix - 1, fix[fix < s - 1])                        # steps next to a fixed speed
+            sim = sim.copy()
+            sim[steps] = np.abs(np.matmul(np.conj(np.swapaxes(vecs[steps], 1, 2)), vecs[steps + 1]))
     step = np.abs(lam[:-1, :, None] - lam[1:, None, :])
     local_scale = np.maximum(np.max(np.abs(lam[1:]), axis=1), 1e-12)[:, None, None]
     score = sim - step / local_scale
@@ -638,6 +639,9 @@ def _critical_speeds(model: Model, grid: np.ndarray, lam: np.ndarray, vecs: np.n
 
 #: A neighbour match with eigenvector similarity below this triggers grid refinement.
 TRACKING_MIN_SIMILARITY = 0.8
+#: A root matched far beyond its nearest neighbour is trusted when its eigenvector overlap
+#: is at least this and exceeds the nearest root's by ``TRACKING_CLEAR_MARGIN``.
+TRACKING_CLEAR_SIMILARITY, TRACKING_CLEAR_MARGIN = 0.99, 0.5
 #: Maximum number of bisection levels added between two user speeds.
 TRACKING_MAX_REFINE = 5
 #: Levels for a step holding a split and a merge together (kind (e) of :func:`_doubtful_pairs`):
@@ -667,7 +671,8 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
     A step is doubtful when (a) some root has no neighbour with eigenvector similarity
     above ``TRACKING_MIN_SIMILARITY``; (b) a root is matched to a root more than three
     times farther than its nearest one at the next speed (roots passing close to each
-    other); (c) the best match breaks the conjugate structure in a way no split does
+    other), unless the eigenvectors settle it (overlap >= ``TRACKING_CLEAR_SIMILARITY`` with
+    the match, ``TRACKING_CLEAR_MARGIN`` less with the nearest root); (c) the best match breaks the conjugate structure in a way no split does
     (a pair member turns real while its conjugate stays complex, or a pair forms from
     roots that were not both real); or (d) roots change kind inside the step (a split or a
     merge, or a pair moving farther than its distance to the real axis).
@@ -685,7 +690,16 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
     perm = np.argmax(sim - dist / scale[:, None, None], axis=2)                 # (m, n) greedy match
     rows = np.arange(m)[:, None]
     step = dist[rows, np.arange(n)[None, :], perm]
-    bad |= np.any(step > 3 * dist.min(axis=2) + 1e-7 * scale[:, None], axis=1)
+    far = step > 3 * dist.min(axis=2) + 1e-7 * scale[:, None]
+    if far.any():
+        # ... unless the eigenvectors settle it: the matched root's vector overlaps by at
+        # least TRACKING_CLEAR_SIMILARITY, the nearest root's by TRACKING_CLEAR_MARGIN less
+        # (fast real roots of the multibody model's tyres pass each other this way)
+        nearest = np.argmin(dist, axis=2)
+        s_match = sim[rows, np.arange(n)[None, :], perm]
+        s_near = sim[rows, np.arange(n)[None, :], nearest]
+        far &= ~((s_match >= TRACKING_CLEAR_SIMILARITY) & (s_match - s_near >= TRACKING_CLEAR_MARGIN))
+    bad |= np.any(far, axis=1)
     r0, r1all = np.abs(l0.imag) <= _real_tol(l0), np.abs(l1.imag) <= _real_tol(l1)
     # (d) roots change kind inside the step: the number of real roots changes (a pair splits
     # or two real roots merge), a matched root changes kind, or a matched pair moves farther
