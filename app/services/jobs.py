@@ -27,7 +27,7 @@ record of state, progress and results in both: the Dask task is :meth:`JobRunner
 which opens its own connections in the worker (so a remote cluster needs a database it can reach,
 e.g. PostgreSQL). A job whose worker dies is run again by Dask on another worker (the attempt resumes
 the ``running`` row), at most :data:`DASK_ALLOWED_FAILURES` times, then it fails with a message
-saying so. Inside a job, :func:`parallel_map` spreads independent pieces (a diagnosis's candidates,
+saying so. Inside a job, :func:`app.services.parallel.parallel_map` spreads independent pieces (a diagnosis's candidates,
 a study's grid points or samples, chunks of speeds) over the cluster's workers; outside a Dask
 job it is a plain loop, so the same computation runs unchanged on every engine.
 
@@ -47,7 +47,7 @@ import threading
 import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Callable, Iterable
+from typing import Any
 
 from sqlalchemy import or_, select, update
 from sqlalchemy.orm import Session
@@ -501,53 +501,3 @@ def _dask_run(job_id: str, url: str, version: str, owner: str, parent_pid: int |
             runner = _DASK_RUNNERS[key] = JobRunner(db, ResultStore(db, memory_entries=0, version=version),
                                                     owner, watch)
     runner.run(job_id, resume=True)
-
-
-def _in_dask_task() -> bool:
-    try:
-        from distributed import get_worker
-    except ImportError:  # pragma: no cover - dask not installed
-        return False
-    try:
-        get_worker()
-    except ValueError:
-        return False
-    return True
-
-
-def parallel_map(fn: Callable[[Any], Any], items: Iterable[Any], *,
-                 progress: Callable[[float], None] | None = None) -> list[Any]:
-    """``[fn(x) for x in items]``, spread over the Dask cluster when called inside a Dask job.
-
-    Use it for independent pieces of one job (the candidates of a diagnosis, the grid points or
-    samples of a study, chunks of speeds). ``fn`` and the items must pickle (a module-level function;
-    bind constants with :func:`functools.partial`). Inside a Dask task the calling task leaves its
-    worker's thread slot while it waits (``worker_client``), so the pieces run on every worker,
-    its own included; anywhere else (local engine, the CLI, a test) it is a plain loop in order.
-
-    ``progress(fraction)`` is called after each piece (in completion order); when it raises (a
-    job's progress callback raises :class:`JobCancelled` once the job is cancelled), the pieces not
-    started are cancelled and the exception propagates. A piece's exception propagates too.
-    Returns the results in the order of ``items``.
-    """
-    items = list(items)
-    n = len(items)
-    if n < 2 or not _in_dask_task():
-        out = []
-        for k, item in enumerate(items):
-            out.append(fn(item))
-            if progress is not None:
-                progress((k + 1) / n)
-        return out
-    from distributed import as_completed, worker_client
-
-    with worker_client() as client:
-        futures = client.map(fn, items, pure=False)
-        try:
-            for k, _ in enumerate(as_completed(futures), start=1):
-                if progress is not None:
-                    progress(k / n)
-            return client.gather(futures)
-        except BaseException:
-            client.cancel(futures)
-            raise

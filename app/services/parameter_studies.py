@@ -4,7 +4,7 @@
 A request is resolved once (vehicle, speeds, axes or distributions, modes) and checked in full
 before a job is accepted, so a bad field is a 422 naming it, never a failed job. The study's id
 is its task's content hash (identical requests share one job and one stored result). Inside the
-job the core's chunks (grid points, samples) are spread by :func:`app.services.jobs.parallel_map`
+job the core's chunks (grid points, samples) are spread by :func:`app.services.parallel.parallel_map`
 (over the Dask workers when the job runs there, a plain loop elsewhere).
 """
 
@@ -34,6 +34,7 @@ from ..schemas.parameter_studies import (DistributionIn, ParameterStudyItem, Par
 from .analyses import check_speeds, expand_speeds
 from .errors import InvalidRequest, NotFound
 from .outcomes import Outcome
+from .parallel import parallel_map
 from .parameters import resolve_spec, task_model
 from .tasks import Task, TaskContext
 
@@ -55,7 +56,6 @@ def _star(fn: Callable[..., Any], args: tuple) -> Any:
 
 def engine_map(ctx: TaskContext) -> Callable[[Callable[..., Any], Sequence[tuple]], list[Any]]:
     """The ``map_chunks`` of :mod:`ttw_core.studies`: the job engine's parallel map, reporting progress."""
-    from .jobs import parallel_map   # jobs -> results -> computations -> this module: import at call time
 
     def run(fn: Callable[..., Any], chunks: Sequence[tuple]) -> list[Any]:
         return parallel_map(partial(_star, fn), list(chunks), progress=lambda f: ctx.progress(0.95 * f))

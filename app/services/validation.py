@@ -35,6 +35,7 @@ from .parameters import build_with_effects, plausibility_warnings, validate_effe
 from .tasks import Task, TaskContext, package_version, runs_in_background
 
 from .outcomes import Outcome, stored_body
+from .parallel import parallel_map
 
 if TYPE_CHECKING:  # the container runs this module's tasks; it imports its computations
     from .container import Services
@@ -253,7 +254,9 @@ def compute_diagnosis(task: Task, ctx: TaskContext) -> DiagnosisOut:
     try:
         diag = diagnose(model, logs, effects=inp["try_effects"], recalibrate=inp["recalibrate"],
                         models=inp.get("try_models", []), channels=inp["channels"],
-                        progress=lambda f, msg: ctx.progress(f))
+                        progress=lambda f, msg: ctx.progress(f),
+                        map_fn=lambda fn, items: parallel_map(
+                            fn, items, progress=lambda f: ctx.progress(0.05 + 0.9 * f)))
     except KeyError as exc:
         raise _core_error(exc, ["body", "recalibrate"]) from None
     except ValueError as exc:

@@ -71,6 +71,7 @@ orders the work and informs the user; the ranking comes from the fits.
 
 from __future__ import annotations
 
+from functools import partial
 import math
 import time
 import uuid
@@ -239,9 +240,23 @@ def recalibration_names(model: Model) -> tuple[str, ...]:
     return declared or DEFAULT_RECALIBRATION
 
 
+def _fit_candidate(spec: _Spec, *, logs: Sequence[TrackLog], channels: Sequence[str], max_nfev: int,
+                   base_fit: JointFitResult) -> tuple[JointFitResult, float] | None:
+    """One candidate's joint fit and its wall time [s], or None when the fit is impossible."""
+    t0 = time.perf_counter()
+    try:
+        fit = fit_logs(spec.model, logs, free=spec.free, channels=channels,
+                       max_nfev=max_nfev if spec.method == "linear" else NONLINEAR_MAX_NFEV,
+                       method=spec.method, start=base_fit)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    return fit, time.perf_counter() - t0
+
+
 def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] | None = None,
              recalibrate: Sequence[str] | None = None, models: Sequence[str] | None = (),
-             channels: Sequence[str] = DEFAULT_CHANNELS, progress: Callable[[float, str], None] | None = None, max_nfev: int = 40) -> Diagnosis:
+             channels: Sequence[str] = DEFAULT_CHANNELS, progress: Callable[[float, str], None] | None = None,
+             max_nfev: int = 40, map_fn: Callable[[Callable, list], list] | None = None) -> Diagnosis:
     """Try every candidate explanation and rank them; see the module docstring.
 
     Parameters
@@ -258,6 +273,8 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     channels : channels compared.
     progress : called with (fraction done, message).
     max_nfev : residual-evaluation budget per candidate fit.
+    map_fn : ``map_fn(fn, items) -> list`` to fit the candidates elsewhere (e.g. over the
+        workers of a cluster), in order; default: one after the other here, with progress reports.
     """
     t_start = time.perf_counter()
     report = progress or (lambda frac, msg: None)
@@ -267,18 +284,17 @@ def diagnose(model: Model, logs: Sequence[TrackLog], *, effects: Sequence[str] |
     specs = candidate_specs(model, effects=effects, recalibrate=recalibrate, models=models)
     screen = _screen(model, baseline, specs)
     order = sorted(range(len(specs)), key=lambda i: -(screen[i] if screen[i] is not None else -2))
-    fits: list[tuple[_Spec, JointFitResult, float, float | None]] = []
-    for j, i in enumerate(order):
-        spec = specs[i]
-        report(0.05 + 0.9 * j / max(len(specs), 1), f"fitting {spec.kind} {spec.name}")
-        t0 = time.perf_counter()
-        try:
-            fit = fit_logs(spec.model, logs, free=spec.free, channels=channels,
-                           max_nfev=max_nfev if spec.method == "linear" else NONLINEAR_MAX_NFEV,
-                           method=spec.method, start=base_fit)
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        fits.append((spec, fit, time.perf_counter() - t0, screen[i]))
+    fit_one = partial(_fit_candidate, logs=logs, channels=channels, max_nfev=max_nfev, base_fit=base_fit)
+    if map_fn is not None:
+        report(0.05, f"fitting {len(specs)} candidates")
+        outs = map_fn(fit_one, [specs[i] for i in order])
+    else:
+        outs = []
+        for j, i in enumerate(order):
+            report(0.05 + 0.9 * j / max(len(specs), 1), f"fitting {specs[i].kind} {specs[i].name}")
+            outs.append(fit_one(specs[i]))
+    fits: list[tuple[_Spec, JointFitResult, float, float | None]] = [
+        (specs[i], out[0], out[1], screen[i]) for i, out in zip(order, outs) if out is not None]
     report(0.95, "ranking")
     best_rss = min([base_fit.rss] + [f.rss for _, f, _, _ in fits])
     best_fit = base_fit if best_rss == base_fit.rss else next(f for _, f, _, _ in fits if f.rss == best_rss)

@@ -187,7 +187,7 @@ def _pid(x: int) -> tuple[int, int]:
 
 
 def _spread(n: int) -> list[tuple[int, int]]:
-    from app.services.jobs import parallel_map
+    from app.services.parallel import parallel_map
 
     seen = []
     out = parallel_map(_pid, range(n), progress=seen.append)
@@ -202,7 +202,7 @@ def test_parallel_map_spreads_a_jobs_pieces_over_the_workers_and_keeps_their_ord
     assert [x for x, _ in out] == list(range(12))
     assert len({pid for _, pid in out}) == 2, out    # both workers took pieces
     # outside a Dask task: a plain loop in this process
-    from app.services.jobs import parallel_map
+    from app.services.parallel import parallel_map
 
     assert parallel_map(_pid, range(3)) == [(k, os.getpid()) for k in range(3)]
 
@@ -211,7 +211,8 @@ def test_a_cancelled_parallel_map_stops_its_pieces(cluster):
     _, dc = cluster
 
     def run() -> int:
-        from app.services.jobs import JobCancelled, parallel_map
+        from app.services.jobs import JobCancelled
+        from app.services.parallel import parallel_map
 
         calls = []
 

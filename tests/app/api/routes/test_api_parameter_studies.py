@@ -148,18 +148,18 @@ def test_unknown_and_malformed_ids(client):
 
 
 def test_chunks_go_through_the_job_engine_map(client, monkeypatch):
-    """Grid points are handed to app.services.jobs.parallel_map in chunks (Dask workers in a Dask job)."""
-    from app.services import jobs
+    """Grid points are handed to app.services.parallel.parallel_map in chunks (Dask workers in a Dask job)."""
+    from app.services import parameter_studies
 
     calls = []
-    real = jobs.parallel_map
+    real = parameter_studies.parallel_map
 
     def recording(fn, items, *, progress=None):
         items = list(items)
         calls.append(len(items))
         return real(fn, items, progress=progress)
 
-    monkeypatch.setattr(jobs, "parallel_map", recording)
+    monkeypatch.setattr(parameter_studies, "parallel_map", recording)
     body = {**GRID, "speeds_kmh": [30, 60, 90],
             "grid": [{"parameter": "castor_trail_m", "start": 0.01, "stop": 0.05, "num": 5},
                      {"parameter": "steer_damping_Nms_per_rad", "start": 5, "stop": 35, "num": 4}]}
