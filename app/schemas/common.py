@@ -64,9 +64,14 @@ class ErrorResponse(BaseModel):
 #: 100 k keys is refused by the schema at once instead of producing 100 k errors).
 MAX_PARAMETER_KEYS = 1000
 
-#: A database id (bounded so that every backend can hold it).
-MAX_ID = 2**63 - 1
+#: A database id (bounded so that every backend can hold it: the id columns are 32-bit integers on
+#: PostgreSQL, so a larger id is a 422, never a 500).
+MAX_ID = 2**31 - 1
 DbId = Annotated[int, Field(ge=1, le=MAX_ID)]
+
+#: A name's allowed characters: no control characters (PostgreSQL text cannot hold NUL; a name with a
+#: newline or an escape would garble every listing).
+NAME_PATTERN = r"^[^\x00-\x1f\x7f]*$"
 
 T = TypeVar("T")
 

@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from .common import MAX_PARAMETER_KEYS, DbId, Page, PlausibilityWarningOut, RequestModel, ResponseModel
+from .common import MAX_PARAMETER_KEYS, NAME_PATTERN, DbId, Page, PlausibilityWarningOut, RequestModel, ResponseModel
 from .effects import EffectRef
 
 ParameterName = str
@@ -171,7 +171,7 @@ class StudyInfo(BaseModel):
 
 
 class StudyLoadRequest(RequestModel):
-    vehicle_name: str | None = Field(None, min_length=1, max_length=200,
+    vehicle_name: str | None = Field(None, min_length=1, max_length=200, pattern=NAME_PATTERN,
                                      description="Name of the new vehicle (default: 'study <name>', or the first "
                                                  "free 'study <name> (k)')")
 

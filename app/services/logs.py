@@ -52,17 +52,17 @@ def _log_error(exc: Exception) -> InvalidRequest:
 
 
 def parse_log(data: bytes, *, fmt: str, speed_kmh: float | None, castor_trail_mm: float | None,
-              name: str | None, max_bytes: int, extra_columns: str = "raise", limits: dict[str, int] | None = None):
+              filename: str | None, max_bytes: int, name: str | None = None, extra_columns: str = "raise", limits: dict[str, int] | None = None):
     """The core's TrackLog from bytes (422 naming the field, row or column otherwise).
 
-    ``limits``: ``max_columns``, ``max_samples`` and (for .mat) ``max_inflated_bytes``, from
-    :func:`parse_limits`."""
+    ``name`` names the log; without it the file's ``# name:`` line, else ``filename``. ``limits``: ``max_columns``, ``max_samples`` and (for .mat)
+    ``max_inflated_bytes``, from :func:`parse_limits`."""
     kwargs = dict(limits or {})
     if fmt != "mat":
         kwargs.pop("max_inflated_bytes", None)
     try:
-        return read_log(data, format=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=name,
-                      max_bytes=max_bytes, extra_columns=extra_columns, **kwargs)
+        return read_log(data, format=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, filename=filename,
+                        name=name, max_bytes=max_bytes, extra_columns=extra_columns, **kwargs)
     except LogFormatError as exc:
         raise _log_error(exc) from None
     except (ValueError, TypeError, OverflowError, MemoryError) as exc:
@@ -150,7 +150,7 @@ def create_log(session: Session, services: Services, *, stream: BinaryIO, filena
     fmt = log_format(label, data[:16])   # the core's: the suffix, else the first bytes
     session.close()   # no connection held while parsing
     with services.computing():
-        log = parse_log(data, fmt=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, name=label,
+        log = parse_log(data, fmt=fmt, speed_kmh=speed_kmh, castor_trail_mm=castor_trail_mm, filename=label,
                         max_bytes=limit, extra_columns=extra_columns, limits=parse_limits(services.settings))
         summary = summarize(log)
         arrays = pack_arrays(log)
@@ -203,7 +203,7 @@ def load_logs(db: Any, log_ids: list[int], settings: Any = None) -> dict[int, An
         else:
             limits = parse_limits(settings) if settings is not None else None
             out[lid] = parse_log(raw[lid], fmt=row.format, speed_kmh=row.speed_kmh, castor_trail_mm=row.castor_trail_mm,
-                                 name=row.original_filename, max_bytes=max(row.size_bytes, 1), extra_columns="ignore",
+                                 filename=row.original_filename, max_bytes=max(row.size_bytes, 1), extra_columns="ignore",
                                  limits=limits)
     return out
 

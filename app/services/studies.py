@@ -62,7 +62,7 @@ def load_study(session: Session, name: str, request: StudyLoadRequest) -> StudyL
     for f in meta["logs"]:
         data = (DATA_DIR / name / Path(f["file"]).name).read_bytes()
         log = parse_log(data, fmt="csv", speed_kmh=float(f["speed_kmh"]), castor_trail_mm=None,
-                        name=Path(f["file"]).stem, max_bytes=len(data) + 1)
+                        filename=f["file"], name=Path(f["file"]).stem, max_bytes=len(data) + 1)
         summary = summarize(log)
         row = TrackLogRow(name=Path(f["file"]).stem, vehicle_id=vehicle.id, speed_kmh=edge_kmh(log.speed_kmh),
                           castor_trail_mm=None if log.castor_trail_mm is None else round(float(log.castor_trail_mm), 9),

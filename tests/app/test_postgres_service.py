@@ -173,9 +173,7 @@ def test_jobs_run_and_cancel_in_worker_processes_on_postgresql(postgres_database
 
 
 # -- what PostgreSQL refuses and SQLite stores: still a client's mistake (4xx), never a 500 ---------
-# Each needs a change in the API's files (reported); strict xfail: remove the mark with the fix.
 
-@pytest.mark.xfail(strict=True, reason="PostgreSQL text cannot hold NUL: the log name (multipart field) needs the vehicle name's control-character check")
 def test_a_nul_character_in_a_log_name_is_a_422(postgres_database, make_client, synthetic_log_csv):
     client = make_client(database_url=postgres_database)
     r = client.post(f"{API}/logs", files={"file": ("run.csv", synthetic_log_csv, "text/csv")},
@@ -184,14 +182,12 @@ def test_a_nul_character_in_a_log_name_is_a_422(postgres_database, make_client, 
     assert client.get(f"{API}/logs").json()["total"] == 0
 
 
-@pytest.mark.xfail(strict=True, reason="StudyLoadRequest.vehicle_name needs the vehicle name's control-character check")
 def test_a_nul_character_in_a_study_vehicle_name_is_a_422(postgres_database, make_client):
     client = make_client(database_url=postgres_database)
     r = client.post(f"{API}/studies/control/load", json={"vehicle_name": "study\x00"})
     assert r.status_code == 422, r.text
 
 
-@pytest.mark.xfail(strict=True, reason="ids are int4 on PostgreSQL: MAX_ID must be 2**31 - 1 (app/schemas/common.py)")
 def test_an_id_above_the_integer_columns_is_not_a_500(postgres_database, make_client):
     client = make_client(database_url=postgres_database)
     vid = client.post(f"{API}/vehicles", json={"name": "v", "preset": "ttw_ct29"}).json()["id"]

@@ -11,7 +11,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, File, Form, Path, Query, Request, Response, UploadFile, status
 from fastapi.responses import StreamingResponse
 
-from ...schemas.common import MAX_ID, responses
+from ...schemas.common import MAX_ID, NAME_PATTERN, responses
 from ...schemas.jobs import JobAccepted
 from ...schemas.logs import FitOut, FitRequest, LogOut, LogPage
 from ...services import logs as service
@@ -33,7 +33,8 @@ def upload_log(
                                             description="Vehicle speed [km/h] (required unless the file has it)")] = None,
     castor_trail_mm: Annotated[float | None, Form(ge=-200, le=500, allow_inf_nan=False, description="Castor trail [mm]")] = None,
     vehicle_id: Annotated[int | None, Form(ge=1, le=MAX_ID, description="Attach to a stored vehicle")] = None,
-    name: Annotated[str | None, Form(max_length=200, description="Label (default: from the file)")] = None,
+    name: Annotated[str | None, Form(max_length=200, pattern=NAME_PATTERN,
+                                     description="Label, no control characters (default: from the file)")] = None,
     extra_columns: Annotated[Literal["raise", "ignore"], Form(description="What to do with unknown columns")] = "raise",
     allow_duplicate: Annotated[bool, Form(description=(
         "Store the file even when the same bytes are stored already (otherwise 409 naming that log)"))] = False,

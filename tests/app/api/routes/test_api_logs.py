@@ -153,3 +153,18 @@ def test_stored_speeds_carry_no_float_noise(client, synthetic_log_csv):
     assert out["castor_trail_mm"] == 29.0
     fit = client.post(f"{LOGS}/{out['id']}/fit", json={"n_modes": 2}).json()
     assert fit["speed_kmh"] == 30.0 and "speed_mps" not in fit and fit["castor_trail_mm"] == 29.0
+
+
+def test_the_files_name_line_names_the_log_unless_a_name_is_given(client, synthetic_log_csv):
+    """Issue 14: the CSV's ``# name:`` header line is read like its other header lines."""
+    assert b"# name: synthetic ct29 77 km/h" in synthetic_log_csv
+    r = _upload(client, synthetic_log_csv, filename="run.csv")
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "synthetic ct29 77 km/h" and r.json()["original_filename"] == "run.csv"
+    unnamed = synthetic_log_csv.replace(b"# name: synthetic ct29 77 km/h\n", b"")
+    r = _upload(client, unnamed, filename="run7.csv")
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "run7.csv"
+    r = _upload(client, synthetic_log_csv + b"\n", filename="run.csv", name="given")
+    assert r.status_code == 201, r.text
+    assert r.json()["name"] == "given"
