@@ -359,6 +359,69 @@ def _emit_function(name, args_doc, unpack, outputs, printer):
     return "\n".join(lines) + "\n"
 
 
+def _split_constant(subs, params):
+    """Split CSE subexpressions into those of the parameters alone and the rest (order kept)."""
+    const = set(params)
+    head, tail = [], []
+    for lhs, rhs in subs:
+        if rhs.free_symbols <= const:
+            const.add(lhs)
+            head.append((lhs, rhs))
+        else:
+            tail.append((lhs, rhs))
+    return head, tail
+
+
+def _emit_rhs_terms(key, R, printer):
+    """``<key>_constants(p)`` and ``<key>_rhs_terms(q, u, p, c)``: M, f, W and the tyre kinematics
+    from ONE common-subexpression pass over all four (the four separate functions repeat the body
+    rotations, positions and partial velocities), with the subexpressions of the parameters alone
+    moved to ``constants`` (once per speed)."""
+    info = R["info"]
+    psyms = [sp.Symbol(n, real=True) for n in info["params"]]
+    M, f0, W, kin = R["M"], R["f0"], R["W"], R["kin"]
+    entries = list(M) + list(f0) + list(W) + list(kin)
+    t0 = time.time()
+    subs, reduced = sp.cse(entries, symbols=sp.numbered_symbols("c"), optimizations=None)
+    head, tail = _split_constant(subs, psyms)
+    print(f"  cse {key}_rhs_terms: {len(entries)} entries, {len(head)} + {len(tail)} subexpressions, "
+          f"{time.time() - t0:.1f} s", file=sys.stderr)
+    cnames = [str(lhs) for lhs, _ in head]
+    used = set()
+    for _, rhs in tail:
+        used |= rhs.free_symbols
+    for e in reduced:
+        used |= e.free_symbols
+    lines = [f"def {key}_constants(p):",
+             f'    """The parameter-only subexpressions of {key}_rhs_terms (p as in {key.upper()}_INFO)."""']
+    lines += [f"    {n} = p[{i}]" for i, n in enumerate(info["params"])]
+    lines += [f"    {lhs} = {printer.doprint(rhs)}" for lhs, rhs in head]
+    lines.append("    return (" + "".join(f"{n}, " for n in cnames) + ")")
+    lines += ["", "", f"def {key}_rhs_terms(q, u, p, c):",
+              f'    """(M, f, W, kin) as {key}_mass_matrix, {key}_forcing (flat), {key}_load_map and '
+              f'{key}_tyre_kinematics (a list), c = {key}_constants(p)."""']
+    lines += [f"    q{i} = q[{i}]" for i in range(len(R["qs"])) if R["qs"][i] in used]
+    lines += [f"    u{i} = u[{i}]" for i in range(len(R["us"])) if R["us"][i] in used]
+    lines += [f"    {n} = p[{i}]" for i, n in enumerate(info["params"]) if psyms[i] in used]
+    if cnames:
+        lines.append("    (" + "".join(f"{n}, " for n in cnames) + ") = c")
+    lines += [f"    {lhs} = {printer.doprint(rhs)}" for lhs, rhs in tail]
+    k = 0
+    out = {}
+    for var, mat in (("M", M), ("f", f0), ("W", W), ("kin", kin)):
+        vals = [printer.doprint(e) if e != 0 else "0.0" for e in reduced[k:k + len(mat)]]
+        k += len(mat)
+        r, cols = mat.shape
+        out[var] = [vals[i * cols:(i + 1) * cols] for i in range(r)]
+    for var in ("M", "W"):
+        rows = ",\n        ".join("[" + ", ".join(row) + "]" for row in out[var])
+        lines.append(f"    {var} = np.array([\n        {rows}])")
+    lines.append("    f = np.array([" + ", ".join(row[0] for row in out["f"]) + "])")
+    lines.append("    kin = [" + ", ".join(row[0] for row in out["kin"]) + "]")
+    lines.append("    return M, f, W, kin")
+    return "\n".join(lines) + "\n"
+
+
 def emit(results) -> str:
     from sympy.printing.numpy import NumPyPrinter
     printer = NumPyPrinter({"fully_qualified_modules": False})
@@ -392,6 +455,8 @@ def emit(results) -> str:
         out.append(_emit_function(f"{key}_linear_terms", "p, L0", punpack + Lunpack,
                                   [(k, lin[k]) for k in ("M0", "f_q", "f_u", "W0", "WL_q", "kin0", "kin_q", "kin_u")],
                                   printer))
+        out.append("\n")
+        out.append(_emit_rhs_terms(key, R, printer))
         out.append("\n\n")
     return "\n".join(out).rstrip() + "\n"
 

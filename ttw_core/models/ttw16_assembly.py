@@ -26,6 +26,7 @@ the tyres with sigma > 0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -91,6 +92,13 @@ class MultibodySystem:
         self.info = getattr(gen, f"{self.variant.upper()}_INFO")
         self._fn = {k: getattr(gen, f"{self.variant}_{k}") for k in
                     ("mass_matrix", "forcing", "load_map", "tyre_kinematics", "linear_terms")}
+        self._fn_const = getattr(gen, f"{self.variant}_constants", None)
+        self._fn_terms = getattr(gen, f"{self.variant}_rhs_terms", None)
+        if self._fn_terms is None:                 # a module generated before rhs_terms existed
+            fn = self._fn
+            self._fn_const = lambda p: ()
+            self._fn_terms = lambda q, u, p, c: (fn["mass_matrix"](q, p), fn["forcing"](q, u, p)[:, 0],
+                                                 fn["load_map"](q, p), fn["tyre_kinematics"](q, u, p)[:, 0].tolist())
         self.nu = len(self.info["u_names"])
         self.nq = len(self.info["q_names"])        # generated coordinates (all but y and the spins)
         self.nw = len(self.info["wheel_names"])
@@ -237,45 +245,102 @@ class MultibodySystem:
         L[0::4] = Fz * fx; L[1::4] = Fz * fy; L[2::4] = Fz; L[3::4] = Fz * mz
         return L, alpha
 
+    def _scalar_tyres(self, V: float, saturating: bool):
+        """``loads(kin, abar) -> (L list (4 nw), alpha list (nw))``: :meth:`tyre_loads` in Python floats.
+
+        The same equations per wheel with ``math`` on floats: numpy's per-call overhead on arrays of
+        three dominates at this size (measured in bench/bench_simulation.py).
+        """
+        T = self.tyres
+        nw = self.nw
+        kr = T.radial_stiffness_N_per_m.tolist(); cr = T.radial_damping_Ns_per_m.tolist()
+        free = (T.pen0_m + T.crown_radius_m).tolist()           # Fz = kr (pen0 + rt - h) - cr hd
+        fx_gain = (-T.c_kappa_per_load / V).tolist()
+        slot = [-1] * nw                                          # index in abar, -1: no relaxation
+        for j, i in enumerate(self.lagged.tolist()):
+            slot[i] = j
+        mf = saturating and T.shape is not None
+        if mf:
+            ts = T.shape
+            Dy, Cy = float(ts.side_force_peak_per_load), float(ts.side_force_shape)
+            Dg, Cg = float(ts.camber_force_peak_per_load), float(ts.camber_force_shape)
+            Dm, Cm = float(ts.aligning_peak_per_load_m), float(ts.aligning_shape)
+            By = (T.c_alpha_per_load / (Cy * Dy)).tolist()
+            Bg = (T.c_gamma_per_load / (Cg * Dg)).tolist()
+            Bm = (T.c_mz_per_load_m / (Cm * Dm)).tolist()
+        else:
+            ca, cg, cm = T.c_alpha_per_load.tolist(), T.c_gamma_per_load.tolist(), T.c_mz_per_load_m.tolist()
+        asin, atan, atan2, sin = math.asin, math.atan, math.atan2, math.sin
+
+        def loads(kin, abar):
+            L = [0.0] * (4 * nw)
+            alpha = [0.0] * nw
+            for i in range(nw):
+                sgam, h, hd, vlat, vlong, vfwd = kin[6 * i:6 * i + 6]
+                gamma = asin(min(max(sgam, -1.0), 1.0))
+                al = -atan2(vlat, vfwd)
+                alpha[i] = al
+                a = abar[slot[i]] if slot[i] >= 0 else al
+                Fz = max(kr[i] * (free[i] - h) - cr[i] * hd, 0.0)
+                if mf:
+                    fy = Dy * sin(Cy * atan(By[i] * a)) - Dg * sin(Cg * atan(Bg[i] * gamma))
+                    mz = -Dm * sin(Cm * atan(Bm[i] * a))
+                else:
+                    fy = ca[i] * a - cg[i] * gamma
+                    mz = -cm[i] * a
+                L[4 * i] = Fz * (fx_gain[i] * vlong)
+                L[4 * i + 1] = Fz * fy
+                L[4 * i + 2] = Fz
+                L[4 * i + 3] = Fz * mz
+            return L, alpha
+
+        return loads
+
     def rhs_factory(self, V: float, saturating: bool = True):
-        """x' = f(t, x, w) at constant speed V for inputs w (Bu's columns)."""
+        """x' = f(t, x, w) at constant speed V for inputs w (Bu's columns).
+
+        One generated call gives M, f, W and the tyre kinematics (``<variant>_rhs_terms``, one
+        common-subexpression pass over all four, the parameter-only subexpressions computed once
+        here by ``<variant>_constants``); the tyres in Python floats (:meth:`_scalar_tyres`).
+        """
         p = self.pvec(V).tolist()                  # Python floats: the generated code is scalar
+        c = self._fn_const(p)
+        terms = self._fn_terms
         u0 = self.u0(V)
-        fn = self._fn
         E = self.elements
         k, nk, nl = self.keep, self.keep.size, self.lagged.size
         sig = self.tyres.relaxation_length_m[self.lagged]
         lag_rate = V / sig if nl else np.zeros(0)
+        tyres = self._scalar_tyres(V, saturating)
 
         nu, nq = self.nu, self.nq
         every = nk == nu                            # no locked coordinate: no sub-blocks to take
         KC = np.hstack([E.Kq, E.Cu])                # Q = Q0 + [Kq Cu] [q; du] + Bu w
+        Q0 = E.Q0
+        Bu = E.Bu
         z = np.zeros(2 * nu)
         kk = np.ix_(k, k)
         lagged = self.lagged
+        solve = np.linalg.solve
 
         def rhs(t, x, w):
             if every:
-                z[:nu] = x[:nu]
-                z[nu:] = x[nu:2 * nu]
+                z[:] = x[:2 * nu]
             else:
                 z[k] = x[:nk]
                 z[nu + k] = x[nk:2 * nk]
-            abar = x[2 * nk:2 * nk + nl]
+            abar = x[2 * nk:2 * nk + nl].tolist()
             q = z[1:1 + nq].tolist()
             u = (u0 + z[nu:]).tolist()
-            M = fn["mass_matrix"](q, p)
-            f = fn["forcing"](q, u, p)[:, 0]
-            W = fn["load_map"](q, p)
-            kin = fn["tyre_kinematics"](q, u, p)[:, 0]
-            L, alpha = self.tyre_loads(kin, abar, V, saturating)
-            rhs_u = f + W @ L + E.Q0 + KC @ z + E.Bu @ np.asarray(w, dtype=float)
-            acc = np.linalg.solve(M, rhs_u) if every else np.linalg.solve(M[kk], rhs_u[k])
+            M, f, W, kin = terms(q, u, p, c)
+            L, alpha = tyres(kin, abar)
+            rhs_u = f + W @ L + Q0 + KC @ z + Bu @ w
+            acc = solve(M, rhs_u) if every else solve(M[kk], rhs_u[k])
             dx = np.empty(2 * nk + nl)
             dx[:nk] = x[nk:2 * nk]
             dx[nk:2 * nk] = acc
             if nl:
-                dx[2 * nk:] = lag_rate * (alpha[lagged] - abar)
+                dx[2 * nk:] = lag_rate * (np.array(alpha)[lagged] - x[2 * nk:2 * nk + nl])
             return dx
 
         return rhs

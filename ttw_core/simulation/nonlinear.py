@@ -53,10 +53,12 @@ from .linear import discretise, expm, propagate
 
 #: Longest coarse step of the linear-split integrator, in samples (64 ms at 1 kHz).
 SPLIT_MAX_COARSE_SAMPLES = 64
-#: Milne's device: the local error of the corrected step is about the corrector's change / MILNE
-#: (linear extrapolation of the remainder, error H^2 r''; linear interpolation, H^2 r''/12 over
-#: the step: (1/2) / (1/2 + 1/12) ... ~ 1/7 of the predictor's error in y for the slow states).
-MILNE = 7.0
+#: Milne's device: the local error of the corrected step is about the corrector's change / MILNE.
+#: For slow states (e^{As} ~ 1 over the step) with equal steps, the remainder's quadratic
+#: extrapolation errs by r3/6 s (s+H) (s+2H) and its interpolation by r3/6 s (s+H) (s-H)
+#: (r3 = d^3 r / dt^3); integrated over [0, H]: 9/4 and -1/4 (times r3 H^4 / 6), so the
+#: corrector's error is 1/4 / (9/4 + 1/4) = 1/10 of the difference.
+MILNE = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,19 +196,22 @@ def simulate_nonlinear(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarra
 
 
 def _split_propagators(A: np.ndarray, h: float, kmax: int) -> np.ndarray:
-    """``P[j-1] = [E_j, F1_j, F2_j]`` (kmax, n, 3n) at t = j h, j = 1..kmax.
+    """``P[j-1] = [E_j, F1_j, F2_j, F3_j]`` (kmax, n, 4n) at t = j h, j = 1..kmax.
 
-    ``exp(t [[A, I, 0], [0, 0, I], [0, 0, 0]]) = [[E(t), F1(t), F2(t)], ...]``, i.e. ``E = e^{At}``,
-    ``F1 = int_0^t e^{As} ds``, ``F2 = int_0^t e^{As} (t - s) ds``: the response of ``y' = A y + r(t)``
-    to ``r`` linear from ``r0`` (t = 0) to ``r1`` (t = H) is ``E y0 + F1 r0 + F2 (r1 - r0) / H``.
+    ``exp(t [[A, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], [0, 0, 0, 0]])`` has the top block row
+    ``[E(t), F1(t), F2(t), F3(t)]`` with ``E = e^{At}`` and ``F_k(t) = int_0^t e^{A(t-s)} s^(k-1)/(k-1)! ds``
+    (Van Loan's block-triangular exponential): the response of ``y' = A y + r(s)`` to
+    ``r = r0 + a s + b s^2`` over ``[0, t]`` is ``E y0 + F1 r0 + F2 a + 2 F3 b``.
     """
     n = A.shape[0]
-    M = np.zeros((3 * n, 3 * n))
+    M = np.zeros((4 * n, 4 * n))
     M[:n, :n] = A * h
-    M[:n, n:2 * n] = np.eye(n) * h
-    M[n:2 * n, 2 * n:] = np.eye(n) * h
+    eye = np.eye(n) * h
+    M[:n, n:2 * n] = eye
+    M[n:2 * n, 2 * n:3 * n] = eye
+    M[2 * n:3 * n, 3 * n:] = eye
     Phi = expm(M)
-    P = np.empty((kmax, n, 3 * n))
+    P = np.empty((kmax, n, 4 * n))
     P[0] = Phi[:n]
     for j in range(1, kmax):                             # top rows only: Phi^(j+1)[:n] = Phi^j[:n] Phi
         P[j] = P[j - 1] @ Phi
@@ -219,14 +224,17 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
                    first_coarse_samples: int = 1) -> NonlinearRun | None:
     """The linear-split integration of ``system`` (module docstring); None if the error control fails.
 
-    The coarse step is K samples, K a power of two up to ``max_coarse_samples``, chosen step by
-    step: the corrector's change of the node state over :data:`MILNE` is the error estimate, scaled per state by
-    ``atol + rtol * s_i`` with ``s_i`` the largest |x_i| so far (of the run and of its linear part
-    over the whole record); a step above 1 is repeated with half of K, K is doubled after a step
-    below 1/8 (the local error of this second-order method scales with H^3). From a step rejected at
-    K = 1 on (strong nonlinearity: saturating tyres with a locked lever, a capsize towards 1 rad)
-    the run is finished by solve_ivp (LSODA); a non-finite estimate returns None (the caller then
-    runs solve_ivp from the start).
+    Third order: across a coarse step of K samples (``H = K h``, K a power of two up to
+    ``max_coarse_samples``) the remainder is the quadratic through the last two nodes and the new
+    one (an exponential Adams-Moulton step; the first step, without a history, takes it linear);
+    the predictor extrapolates the previous step's quadratic (exponential Adams-Bashforth of the
+    same order), and the corrector's change of the node state over :data:`MILNE` is the error
+    estimate, scaled per state by ``atol + rtol * s_i`` with ``s_i`` the largest |x_i| so far (of
+    the run and of its linear part over the whole record), in the RMS norm over the states. A step
+    above 1 is repeated with half of K; K is doubled after a step below 1/16 (the local error
+    scales with H^4). From a step rejected at K = 1 on (strong nonlinearity: saturating tyres with
+    a locked lever, a capsize towards 1 rad) the run is finished by solve_ivp (LSODA); a
+    non-finite estimate returns None (the caller then runs solve_ivp from the start).
 
     Parameters
     ----------
@@ -239,11 +247,11 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
     h = float(time_s[1] - time_s[0])
     m_in = len(system.input_names)
     kmax = 1 << max(0, int(max_coarse_samples).bit_length() - 1)     # a power of two
-    b = B[:, input_index]
-    Phi, b_xi, d = discretise(A, b, h, hold)
+    b_in = B[:, input_index]
+    Phi, b_xi, d = discretise(A, b_in, h, hold)
     with np.errstate(over="ignore", invalid="ignore"):
         Xl = propagate(Phi, b_xi, np.asarray(x0, float) - d * u[0], u) + d[:, None] * u[None, :]
-    P = _split_propagators(A, h, kmax)                   # (kmax, n, 3n)
+    P = _split_propagators(A, h, kmax)                   # (kmax, n, 4n)
     w = np.zeros(m_in)
     rhs = system.rhs
     t0 = float(time_s[0])
@@ -259,7 +267,11 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
     scale = np.where(np.isfinite(scale), scale, 0.0)
     y = np.zeros(n)
     r_n = remainder(0, Xl[:, 0])
-    slope = np.zeros(n)                                  # dr/dt of the last step, for the predictor
+    # the last accepted step's quadratic about the current node: r(s) = r_n + a_n s + b_n s^2
+    a_n = np.zeros(n)
+    b_n = np.zeros(n)
+    r_prev = None                                        # r at the node before (None: no history yet)
+    H_prev = 0.0
     lim = roll_limit_rad
     k0 = 0
     K = max(1, min(kmax, int(first_coarse_samples)))
@@ -268,18 +280,21 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
             K = min(K, N - 1 - k0)
             H = K * h
             Pk = P[K - 1]
-            E, F1, F2 = Pk[:, :n], Pk[:, n:2 * n], Pk[:, 2 * n:]
             k1 = k0 + K
-            r_p = r_n + slope * H
-            base = E @ y + F1 @ r_n
-            y_p = base + F2 @ (r_p - r_n) / H
+            y_p = Pk @ np.concatenate([y, r_n, a_n, 2.0 * b_n])
             x_p = Xl[:, k1] + y_p
             if not np.isfinite(x_p).all() or (roll_index is not None and abs(x_p[roll_index]) > lim):
-                r_c = r_p                                # the samples below find where exactly
+                a, b = a_n, b_n                          # the samples below find where exactly
                 est = 0.0
             else:
                 r_c = remainder(k1, x_p)
-                corr = F2 @ (r_c - r_p) / H
+                d1 = (r_c - r_n) / H
+                if r_prev is None:                       # first step: linear
+                    a, b = d1, np.zeros(n)
+                else:
+                    b = (d1 - (r_n - r_prev) / H_prev) / (H + H_prev)
+                    a = d1 - b * H
+                corr = Pk[:, 2 * n:] @ np.concatenate([a - a_n, 2.0 * (b - b_n)])
                 e = corr / (atol + rtol * np.maximum(scale, np.abs(x_p)))
                 est = math.sqrt(float(e @ e) / n) / MILNE        # RMS norm, as solve_ivp's
                 if not math.isfinite(est):
@@ -290,16 +305,16 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
                 if est > 1.0:                    # one sample is still too long: solve_ivp from here on
                     return _hand_over(system, time_s, u, X, k0, hold, input_index, roll_index, roll_limit_rad,
                                       rtol, atol)
-            dr = (r_c - r_n) / H
-            # the samples of this step: E_j y + F1_j r_n + F2_j dr, j = 1..K
-            Z = np.concatenate([y, r_n, dr])
+            # the samples of this step: E_j y + F1_j r_n + F2_j a + 2 F3_j b, j = 1..K
+            Z = np.concatenate([y, r_n, a, 2.0 * b])
             X[:, k0 + 1:k1 + 1] = Xl[:, k0 + 1:k1 + 1] + (P[:K] @ Z).T
             seg = X[:, k0 + 1:k1 + 1]
-            bad = ~np.isfinite(seg).all(axis=0)
             roll = seg[roll_index] if roll_index is not None else \
                 np.asarray(system.outputs(seg)["roll_angle"], float).reshape(-1)
-            over = np.abs(roll) > lim
-            if bad.any() or over.any():
+            mag = np.abs(seg).max(axis=1)                # NaN where a state is not finite
+            if not (np.isfinite(mag).all() and float(np.abs(roll).max()) <= lim):
+                bad = ~np.isfinite(seg).all(axis=0)
+                over = np.abs(roll) > lim
                 j_over = int(np.argmax(over)) if over.any() else K
                 j_bad = int(np.argmax(bad)) if bad.any() else K
                 if j_over <= j_bad:
@@ -311,12 +326,13 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
                     return NonlinearRun(X[:, :k], k, t_cross, "capsize", None)
                 k = k0 + 1 + j_bad
                 return NonlinearRun(X[:, :k], k, float(time_s[k]), "failure", "the state is no longer finite")
-            scale = np.maximum(scale, np.max(np.abs(seg), axis=1))
-            y = E @ y + F1 @ r_n + F2 @ dr
-            slope = dr
-            r_n = r_c
+            scale = np.maximum(scale, mag)
+            y = seg[:, -1] - Xl[:, k1]
+            r_prev, r_n = r_n, r_n + a * H + b * (H * H)       # = r_c (the extrapolation where not corrected)
+            a_n, b_n = a + 2.0 * b * H, b                      # the same quadratic about the new node
+            H_prev = H
             k0 = k1
-            if est < 0.125 and 2 * K <= kmax:
+            if est < 0.0625 and 2 * K <= kmax:
                 K *= 2
     return NonlinearRun(X, N, None, None, None)
 
