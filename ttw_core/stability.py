@@ -21,9 +21,10 @@ Algorithm
    far beyond its nearest neighbour, a match that breaks the conjugate structure
    in a way no split does (a pair member turning real while its conjugate stays
    complex), or roots changing kind (a pair splitting into two real roots, two real
-   roots merging, a pair moving farther than its distance to the real axis), so that a
-   pair is not continued across a split on another pair. A step holding a split and a
-   merge at once goes on to ``TRACKING_MAX_SPLIT_REFINE`` levels, until they are apart. Degenerate clusters (e.g. the two zero eigenvalues of the free lateral
+   roots merging), so that a pair is not continued across a split on another pair. A
+   clean split (the only doubt, the match consistent) is refined
+   ``TRACKING_CLEAN_SPLIT_REFINE`` levels; a step holding a split and a merge at once
+   goes on to ``TRACKING_MAX_SPLIT_REFINE`` levels, until they are apart. Degenerate clusters (e.g. the two zero eigenvalues of the free lateral
    position and heading) are rotated onto the previous speed's vectors first.
    Tracking follows eigenvector continuity, not frequency order, so modes that cross
    in frequency keep their identity.
@@ -644,6 +645,9 @@ TRACKING_MIN_SIMILARITY = 0.8
 TRACKING_CLEAR_SIMILARITY, TRACKING_CLEAR_MARGIN = 0.99, 0.5
 #: Maximum number of bisection levels added between two user speeds.
 TRACKING_MAX_REFINE = 5
+#: Levels for a step whose only doubt is a clean split or merge (a pair turning into two real
+#: roots, or back, with the match consistent): enough to leave one event per step.
+TRACKING_CLEAN_SPLIT_REFINE = 2
 #: Levels for a step holding a split and a merge together (kind (e) of :func:`_doubtful_pairs`):
 #: bisected until the two events fall in different steps (at most 2**-14 of the step).
 TRACKING_MAX_SPLIT_REFINE = 14
@@ -675,19 +679,22 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
     the match, ``TRACKING_CLEAR_MARGIN`` less with the nearest root); (c) the best match breaks the conjugate structure in a way no split does
     (a pair member turns real while its conjugate stays complex, or a pair forms from
     roots that were not both real); or (d) roots change kind inside the step (a split or a
-    merge, or a pair moving farther than its distance to the real axis).
+    merge).
 
-    With ``with_splits``, also returns the (m,) steps of kind (e): kind changes that the
-    change in the number of real roots does not explain (a split and a merge in one step),
-    which :func:`_tracked_eig` refines up to ``TRACKING_MAX_SPLIT_REFINE`` levels.
+    With ``with_splits``, returns (doubtful, split, clean), (m,) bool each: ``split`` the
+    steps of kind (e), kind changes that the change in the number of real roots does not
+    explain (a split and a merge in one step), which :func:`_tracked_eig` refines up to
+    ``TRACKING_MAX_SPLIT_REFINE`` levels; ``clean`` the steps doubtful by (d) only, with a
+    consistent match (refined ``TRACKING_CLEAN_SPLIT_REFINE`` levels).
     """
     m, n = l0.shape
     bad = sim.max(axis=2).min(axis=1) < TRACKING_MIN_SIMILARITY
     if m == 0:
-        return (bad, bad.copy()) if with_splits else bad
+        return (bad, bad.copy(), bad.copy()) if with_splits else bad
     dist = np.abs(l0[:, :, None] - l1[:, None, :])                              # (m, n, n)
     scale = np.maximum(np.max(np.abs(l1), axis=1), 1.0)
-    perm = np.argmax(sim - dist / scale[:, None, None], axis=2)                 # (m, n) greedy match
+    score = sim - dist / scale[:, None, None]
+    perm = np.argmax(score, axis=2)                                             # (m, n) greedy match
     rows = np.arange(m)[:, None]
     step = dist[rows, np.arange(n)[None, :], perm]
     far = step > 3 * dist.min(axis=2) + 1e-7 * scale[:, None]
@@ -702,22 +709,21 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
     bad |= np.any(far, axis=1)
     r0, r1all = np.abs(l0.imag) <= _real_tol(l0), np.abs(l1.imag) <= _real_tol(l1)
     # (d) roots change kind inside the step: the number of real roots changes (a pair splits
-    # or two real roots merge), a matched root changes kind, or a matched pair moves farther
-    # than its distance to the real axis (it may touch the axis inside the step)
+    # or two real roots merge) or a matched root changes kind
     count_change = np.abs(r0.sum(axis=1) - r1all.sum(axis=1))
     r1p = np.take_along_axis(r1all, perm, axis=1)
     kind_change = np.sum(r0 != r1p, axis=1)
-    near_axis = ~r0 & ~r1p & (step > np.minimum(np.abs(l0.imag), np.abs(l1[rows, perm].imag)))
-    bad |= (count_change > 0) | (kind_change > 0) | np.any(near_axis, axis=1)
     # (e) kind changes the count does not explain (a split and a merge in one step, which
     # cancel in the count, as the 15 mm TTW's wobble pair at 14 km/h): bracketed deeper
     split = kind_change != count_change
+    other = bad.copy()                  # (a), (b); (c) is added below
     kind = np.flatnonzero(np.any(r0 != np.take_along_axis(r1all, perm, axis=1), axis=1))
     for k in kind:                      # (c), only where roots change kind (few steps)
         p, a, b = perm[k], l0[k], l1[k]
-        if np.unique(p).size < n:
-            bad[k] = True
-            continue
+        if np.unique(p).size < n:       # as the tracker does: the assignment (the two members
+            p = np.empty(n, int)        # of a pair near the axis often pick one root greedily)
+            rr, cc = scipy.optimize.linear_sum_assignment(-score[k])
+            p[rr] = cc
         inv = np.argsort(p)
         ra, rb = r0[k], r1all[k]
 
@@ -731,12 +737,17 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
             if not ra[i]:               # complex before: conjugate follows, or both turn real
                 q = p[ca[i]]
                 if not ((not rb[j] and cb[j] == q) or (rb[j] and rb[q])):
-                    bad[k] = True
+                    other[k] = True
                     break
             elif not rb[j] and not ra[inv[cb[j]]]:   # a new pair from a real and a complex root
-                bad[k] = True
+                other[k] = True
                 break
-    return (bad, split) if with_splits else bad
+    bad = other | (count_change > 0) | (kind_change > 0)
+    if not with_splits:
+        return bad
+    # a clean split or merge: the only doubt is (d), and the match explains the count
+    clean = bad & ~other & ~split
+    return bad, split, clean
 
 
 def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -768,8 +779,11 @@ def _tracked_eig(model: Model, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
         l0, l1 = np.concatenate([la, lm]), np.concatenate([lm, lb])
         u0, u1 = np.concatenate([ua, um]), np.concatenate([um, ub])
         s01 = np.abs(np.matmul(np.conj(np.swapaxes(u0, 1, 2)), u1))
-        doubt, split = _doubtful_pairs(l0, l1, s01, with_splits=True)
-        # past TRACKING_MAX_REFINE levels only steps in which a root changes kind go on
+        doubt, split, clean = _doubtful_pairs(l0, l1, s01, with_splits=True)
+        # a clean split is bracketed TRACKING_CLEAN_SPLIT_REFINE levels deep, other doubtful
+        # steps TRACKING_MAX_REFINE, a split and a merge together TRACKING_MAX_SPLIT_REFINE
+        if level + 1 >= TRACKING_CLEAN_SPLIT_REFINE:
+            doubt = doubt & ~clean
         keep = np.flatnonzero(doubt if level + 1 < TRACKING_MAX_REFINE else split)
         v0, v1 = np.concatenate([va, mids]), np.concatenate([mids, vb])
         va, vb, la, lb, ua, ub = v0[keep], v1[keep], l0[keep], l1[keep], u0[keep], u1[keep]
