@@ -4,7 +4,8 @@
 Prints microseconds per speed for
 * ``floor``: the model's state matrices for all speeds built at once + one batched
   ``numpy.linalg.eig`` call (no tracking, no labels);
-* ``ttw eigen_sweep``: the full sweep (batched eig, tracking, labels, critical speeds);
+* ``ttw eigen_sweep``: the full sweep (batched eig, tracking, labels, critical speeds), with
+  the number of speeds it decomposes (asked + refinement + label reference + root finding);
 * ``scipy loop``: a per-speed ``scipy.linalg.eig`` loop (eigenvalues + vectors);
 * ``BicycleParameters``: ``Bicycle.eig`` + ``sort_modes`` for the Whipple model, when the
   package is installed (``pip install bicycleparameters``; dev only, not a dependency).
@@ -45,6 +46,23 @@ def best_of(fn, repeats=REPEATS):
 def floor(model, v):
     A, _ = model.state_matrices(v)
     np.linalg.eig(A)
+
+
+def decomposed_speeds(model, v) -> int:
+    """Speeds whose state matrices one ``eigen_sweep`` decomposes (asked + refinement + labels
+    + critical-speed root finding)."""
+    count = [0]
+    orig = model.state_matrices
+
+    def counted(speeds):
+        count[0] += int(np.size(speeds))
+        return orig(speeds)
+    model.state_matrices = counted
+    try:
+        eigen_sweep(model, v)
+    finally:
+        del model.state_matrices
+    return count[0]
 
 
 def scipy_loop(model, v):
@@ -99,17 +117,19 @@ def main() -> None:
         "sharp71_equivalent (ttw_ct29), 15-120 km/h": ("ttw_ct29", np.linspace(15, 120, N_SPEEDS) / 3.6),
         "whipple_benchmark, 0.5-10 m/s": ("meijaard2007_benchmark", np.linspace(0.5, 10.0, N_SPEEDS)),
         # issue 15: the paper's range at 1 km/h (116 speeds, 33 states), target within 3x the floor
-        "ttw_multibody (ttw16_ct29), 5-120 km/h, 1 km/h": ("ttw16_ct29", np.arange(5.0, 120.5, 1.0) / 3.6),
+        **{f"ttw_multibody ({pr}), 5-120 km/h, 1 km/h": (pr, np.arange(5.0, 120.5, 1.0) / 3.6)
+           for pr in ("ttw16_ct15", "ttw16_ct29", "ttw16_ct46")},
     }
     for title, (preset, v) in cases.items():
         p = get_preset(preset)
         model = build_model(p.model, p.params)
-        eigen_sweep(model, v)  # warm-up
+        n_decomposed = decomposed_speeds(model, v)  # also the warm-up
         t_floor = best_of(lambda: floor(model, v))
         t_sweep = best_of(lambda: eigen_sweep(model, v))
         t_loop = best_of(lambda: scipy_loop(model, v), 3)
         rows.append((title, "floor (batched state matrices + numpy.linalg.eig)", t_floor, t_floor, v.size))
-        rows.append((title, "ttw eigen_sweep (tracking, labels, critical speeds)", t_sweep, t_floor, v.size))
+        rows.append((title, f"ttw eigen_sweep (tracking, labels, critical speeds; {n_decomposed} speeds)",
+                     t_sweep, t_floor, v.size))
         rows.append((title, "per-speed scipy.linalg.eig loop", t_loop, t_floor, v.size))
         if preset == "meijaard2007_benchmark":
             t_bp, why = bicycleparameters_time(v)
@@ -117,9 +137,9 @@ def main() -> None:
                 print(f"BicycleParameters: {why}")
             else:
                 rows.append((title, "BicycleParameters Bicycle.eig + sort_modes", t_bp, t_floor, v.size))
-    print(f"{'case':48s} {'method':55s} {'us/speed':>9s} {'x floor':>8s}")
+    print(f"{'case':48s} {'method':72s} {'us/speed':>9s} {'x floor':>8s}")
     for title, method, t, tf, ns in rows:
-        print(f"{title:48s} {method:55s} {t / ns * 1e6:9.2f} {t / tf:8.2f}")
+        print(f"{title:48s} {method:72s} {t / ns * 1e6:9.2f} {t / tf:8.2f}")
 
 
 if __name__ == "__main__":

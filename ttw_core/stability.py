@@ -730,18 +730,15 @@ def _doubtful_pairs(l0: np.ndarray, l1: np.ndarray, sim: np.ndarray, with_splits
         def conj_index(z, real):
             d = np.abs(z[:, None] - z[None, :].conj())
             np.fill_diagonal(d, np.inf)
-            return np.where(real, -1, np.argmin(d, axis=1))
+            return np.where(real, 0, np.argmin(d, axis=1))
         ca, cb = conj_index(a, ra), conj_index(b, rb)
-        for i in range(n):
-            j = p[i]
-            if not ra[i]:               # complex before: conjugate follows, or both turn real
-                q = p[ca[i]]
-                if not ((not rb[j] and cb[j] == q) or (rb[j] and rb[q])):
-                    other[k] = True
-                    break
-            elif not rb[j] and not ra[inv[cb[j]]]:   # a new pair from a real and a complex root
-                other[k] = True
-                break
+        q = p[ca]
+        # complex before: the conjugate follows, or both turn real
+        ok_c = (~rb[p] & (cb[p] == q)) | (rb[p] & rb[q])
+        # real before, complex after: a new pair only from two real roots
+        ok_r = rb[p] | ra[inv[cb[p]]]
+        if np.any(~ra & ~ok_c) or np.any(ra & ~ok_r):
+            other[k] = True
     bad = other | (count_change > 0) | (kind_change > 0)
     if not with_splits:
         return bad
