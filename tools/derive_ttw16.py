@@ -382,8 +382,12 @@ def _emit_rhs_terms(key, R, printer):
     M, f0, W, kin = R["M"], R["f0"], R["W"], R["kin"]
     entries = list(M) + list(f0) + list(W) + list(kin)
     t0 = time.time()
-    subs, reduced = sp.cse(entries, symbols=sp.numbered_symbols("c"), optimizations=None)
+    subs, reduced = sp.cse(entries, symbols=sp.numbered_symbols("cs"), optimizations=None)
     head, tail = _split_constant(subs, psyms)
+    reserved = {"q", "u", "p", "consts", "M", "f", "W", "kin"}
+    clash = ({str(lhs) for lhs, _ in subs} & (set(info["params"]) | reserved)) | (set(info["params"]) & reserved)
+    if clash:
+        raise RuntimeError(f"{key}: subexpression names clash with parameter or argument names: {sorted(clash)}")
     print(f"  cse {key}_rhs_terms: {len(entries)} entries, {len(head)} + {len(tail)} subexpressions, "
           f"{time.time() - t0:.1f} s", file=sys.stderr)
     cnames = [str(lhs) for lhs, _ in head]
@@ -397,14 +401,14 @@ def _emit_rhs_terms(key, R, printer):
     lines += [f"    {n} = p[{i}]" for i, n in enumerate(info["params"])]
     lines += [f"    {lhs} = {printer.doprint(rhs)}" for lhs, rhs in head]
     lines.append("    return (" + "".join(f"{n}, " for n in cnames) + ")")
-    lines += ["", "", f"def {key}_rhs_terms(q, u, p, c):",
+    lines += ["", "", f"def {key}_rhs_terms(q, u, p, consts):",
               f'    """(M, f, W, kin) as {key}_mass_matrix, {key}_forcing (flat), {key}_load_map and '
-              f'{key}_tyre_kinematics (a list), c = {key}_constants(p)."""']
+              f'{key}_tyre_kinematics (a list), consts = {key}_constants(p)."""']
     lines += [f"    q{i} = q[{i}]" for i in range(len(R["qs"])) if R["qs"][i] in used]
     lines += [f"    u{i} = u[{i}]" for i in range(len(R["us"])) if R["us"][i] in used]
     lines += [f"    {n} = p[{i}]" for i, n in enumerate(info["params"]) if psyms[i] in used]
     if cnames:
-        lines.append("    (" + "".join(f"{n}, " for n in cnames) + ") = c")
+        lines.append("    (" + "".join(f"{n}, " for n in cnames) + ") = consts")
     lines += [f"    {lhs} = {printer.doprint(rhs)}" for lhs, rhs in tail]
     k = 0
     out = {}

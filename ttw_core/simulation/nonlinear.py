@@ -19,20 +19,23 @@ where the explicit Runge-Kutta methods need ~10x more right-hand-side calls.
 Linear-split integrator. A system that carries its exact linearisation at the
 operating point (``system.linear_split = (A, B)``, e.g. the 16-DOF multibody
 model, whose tyre, suspension and lever roots reach -9e5 1/s and whose
-right-hand side costs ~0.4 ms in interpreted code) is integrated by
+right-hand side costs ~0.25 ms in interpreted code) is integrated by
 :func:`simulate_split` instead: ``x = x_lin + y``, where ``x_lin`` is the exact
 sampled response of ``x' = A x + B u`` (the linear path, :mod:`.linear`) and
 ``y' = A y + r(x)`` carries the nonlinear remainder ``r(x) = f(x, u) - A x - B u``.
 The remainder is evaluated once per coarse step of ``H = K h`` (``K`` a power of
 two up to :data:`SPLIT_MAX_COARSE_SAMPLES` samples, chosen step by step) and
-taken as linear in time across it (first-order-hold exponential integrator,
-predictor-corrector in PEC form: the predictor extrapolates the remainder
-linearly from the last node's slope); the stiff linear part is integrated
+taken as the quadratic in time through the last two nodes and the new one across
+it (exponential Adams-Moulton of third order, predictor-corrector in PEC form: the
+predictor extrapolates the previous step's quadratic, exponential Adams-Bashforth of
+the same order: the exponential multistep methods of Hochbruck & Ostermann, Acta
+Numerica 19 (2010) 209-286); the stiff linear part is integrated
 exactly, so the step is limited by how fast the remainder changes, not by the
 stiff roots. The samples inside a coarse step follow from the same exact
 propagators. Error control: the corrector's change of the node state divided by
 :data:`MILNE`, scaled by ``atol + rtol`` times the largest ``|x|`` of the state
-so far, in the RMS norm over the states (solve_ivp's norm); a step where it
+so far, in the RMS norm over the states (solve_ivp's norm; default rtol
+:data:`SPLIT_RTOL`); a step where it
 exceeds 1 is repeated with half the coarse step, down to one sample, from where
 ``solve_ivp`` (LSODA) finishes the run. The tests and the README compare it with
 LSODA and Radau at rtol 1e-9 to 1e-10 (an explicit reference such as DOP853
@@ -59,6 +62,13 @@ SPLIT_MAX_COARSE_SAMPLES = 64
 #: (r3 = d^3 r / dt^3); integrated over [0, H]: 9/4 and -1/4 (times r3 H^4 / 6), so the
 #: corrector's error is 1/4 / (9/4 + 1/4) = 1/10 of the difference.
 MILNE = 10.0
+#: Default relative tolerances (``rtol=None``): solve_ivp's, and the linear-split integrator's. The
+#: split integrator scales its error by each state's largest |x| of the run (solve_ivp by the
+#: current |x|), and at 1e-4 its outputs (delta, phi, lever) are closer to Radau at rtol 1e-10 than
+#: LSODA's at 1e-6 (20 N m pulse at 65 km/h, 10 s: 4e-7 against 2e-6 of their peaks, every state
+#: within 2e-3 of its peak; bench/bench_simulation.py --accuracy).
+SOLVE_IVP_RTOL = 1e-6
+SPLIT_RTOL = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +127,7 @@ def _held_input(time_s: np.ndarray, u: np.ndarray, hold: str, i0: int, i1: int) 
 def simulate_nonlinear(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarray, x0: np.ndarray, *,
                        hold: str, input_index: int, roll_index: int | None,
                        roll_fn: Callable[[np.ndarray], float] | None, roll_limit_rad: float,
-                       rtol: float, atol: float, solver: str = "LSODA") -> NonlinearRun:
+                       rtol: float | None, atol: float, solver: str = "LSODA") -> NonlinearRun:
     """Integrate ``system`` over the grid with the held samples ``u``.
 
     Parameters
@@ -130,15 +140,20 @@ def simulate_nonlinear(system: NonlinearSystem, time_s: np.ndarray, u: np.ndarra
     input_index : position of the steering torque in the system's input vector.
     roll_index : index of the roll angle in the state (or None, then ``roll_fn(x)`` is used).
     roll_limit_rad : |roll| at which the run stops (inf: never).
-    rtol, atol : integrator tolerances.
+    rtol, atol : integrator tolerances (rtol None: :data:`SPLIT_RTOL` for the linear-split integrator,
+        :data:`SOLVE_IVP_RTOL` for solve_ivp).
     solver : any ``solve_ivp`` method name.
     """
     split = getattr(system, "linear_split", None)
     if split is not None and time_s.size > 2:
         run = simulate_split(system, split[0], split[1], time_s, u, x0, hold=hold, input_index=input_index,
-                             roll_index=roll_index, roll_limit_rad=roll_limit_rad, rtol=rtol, atol=atol)
+                             roll_index=roll_index, roll_limit_rad=roll_limit_rad,
+                             rtol=SPLIT_RTOL if rtol is None else rtol, atol=atol,
+                             handover_rtol=SOLVE_IVP_RTOL if rtol is None else rtol)
         if run is not None:
             return run
+    if rtol is None:
+        rtol = SOLVE_IVP_RTOL
     n = x0.size
     N = time_s.size
     m_in = len(system.input_names)
@@ -221,7 +236,7 @@ def _split_propagators(A: np.ndarray, h: float, kmax: int) -> np.ndarray:
 def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s: np.ndarray, u: np.ndarray,
                    x0: np.ndarray, *, hold: str, input_index: int, roll_index: int | None, roll_limit_rad: float,
                    rtol: float, atol: float, max_coarse_samples: int = SPLIT_MAX_COARSE_SAMPLES,
-                   first_coarse_samples: int = 1) -> NonlinearRun | None:
+                   first_coarse_samples: int = 1, handover_rtol: float | None = None) -> NonlinearRun | None:
     """The linear-split integration of ``system`` (module docstring); None if the error control fails.
 
     Third order: across a coarse step of K samples (``H = K h``, K a power of two up to
@@ -239,6 +254,7 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
     Parameters
     ----------
     A : (n, n) [1/s], B : (n, m) the exact linearisation ``x' = A x + B w`` of ``system.rhs``.
+    handover_rtol : solve_ivp's rtol where it takes over (None: ``rtol``).
     Other parameters as :func:`simulate_nonlinear` (the roll is read from ``system.outputs`` when
     ``roll_index`` is None).
     """
@@ -304,7 +320,7 @@ def simulate_split(system: NonlinearSystem, A: np.ndarray, B: np.ndarray, time_s
                     continue
                 if est > 1.0:                    # one sample is still too long: solve_ivp from here on
                     return _hand_over(system, time_s, u, X, k0, hold, input_index, roll_index, roll_limit_rad,
-                                      rtol, atol)
+                                      rtol if handover_rtol is None else handover_rtol, atol)
             # the samples of this step: E_j y + F1_j r_n + F2_j a + 2 F3_j b, j = 1..K
             Z = np.concatenate([y, r_n, a, 2.0 * b])
             X[:, k0 + 1:k1 + 1] = Xl[:, k0 + 1:k1 + 1] + (P[:K] @ Z).T

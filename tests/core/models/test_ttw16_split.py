@@ -78,3 +78,104 @@ def test_simulate_uses_the_split_integrator_for_the_multibody_model():
                            input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0,
                            rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(res.states["delta"], split.x[sysn.state_names.index("delta")], rtol=0, atol=1e-14)
+
+
+def test_split_integrator_is_third_order():
+    """Fixed coarse steps (tolerances that never reject) of 16, 8 and 4 samples, 150 N m at 65 km/h
+    over 0.6 s: each halving divides the steering and roll errors against LSODA at rtol 1e-11 by about
+    2^3 (quadratic remainder; a linear one, the integrator before, gives 2^2)."""
+    model = _model()
+    sysn = model.nonlinear_system(65 / 3.6)
+    n = len(sysn.state_names)
+    t = np.arange(601) / 1000.0
+    u = _pulse_samples(t, 150.0)
+    kw = dict(hold="foh", input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0)
+    ref = simulate_nonlinear(dataclasses.replace(sysn, linear_split=None), t, u, np.zeros(n), rtol=1e-11,
+                             atol=1e-13, roll_fn=None, **kw)
+    idx = [sysn.state_names.index(o) for o in ("delta", "phi")]
+    peak = np.abs(ref.x[idx]).max(axis=1)
+    A, B = sysn.linear_split
+    errs = []
+    for K in (16, 8, 4):
+        run = simulate_split(sysn, A, B, t, u, np.zeros(n), rtol=1e3, atol=1e3, max_coarse_samples=K,
+                             first_coarse_samples=K, **kw)
+        assert run.n_samples == t.size
+        errs.append(np.abs(run.x[idx] - ref.x[idx]).max(axis=1) / peak)
+    ratios = np.array([errs[0] / errs[1], errs[1] / errs[2]])
+    assert np.all(errs[-1] > 1e-7), errs                 # well above the reference's own error
+    assert np.all((ratios > 5.5) & (ratios < 16)), ratios
+
+
+def test_default_tolerance_meets_its_accuracy_with_few_right_hand_sides():
+    """rtol None (``simulate``'s default path for ttw_multibody): :data:`SPLIT_RTOL`. 20 N m pulse at
+    65 km/h over 2 s against LSODA at rtol 1e-10: the outputs within 1e-5 of their peaks (over 10 s
+    against Radau at rtol 1e-10 the split run is within 5e-7, LSODA at its default rtol 1e-6 within
+    2e-6), and at most 450 right-hand sides (measured: 401 in these 2 s, 599 in the 10 s of
+    bench/bench_simulation.py; the second-order integrator before it needed 769 there at rtol 1e-4
+    and 2130 at 1e-6)."""
+    from ttw_core.simulation.nonlinear import SPLIT_RTOL
+
+    model = _model()
+    sysn = model.nonlinear_system(65 / 3.6)
+    n = len(sysn.state_names)
+    t = np.arange(2001) / 1000.0
+    u = _pulse_samples(t, 20.0)
+    kw = dict(hold="foh", input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0,
+              roll_fn=None)
+    calls = [0]
+
+    def counted(tt, x, w):
+        calls[0] += 1
+        return sysn.rhs(tt, x, w)
+
+    run = simulate_nonlinear(dataclasses.replace(sysn, rhs=counted), t, u, np.zeros(n), rtol=None, atol=1e-9, **kw)
+    explicit = simulate_nonlinear(sysn, t, u, np.zeros(n), rtol=SPLIT_RTOL, atol=1e-9, **kw)
+    np.testing.assert_array_equal(run.x, explicit.x)
+    ref = simulate_nonlinear(dataclasses.replace(sysn, linear_split=None), t, u, np.zeros(n), rtol=1e-10,
+                             atol=1e-13, **kw)
+    idx = [sysn.state_names.index(o) for o in ("delta", "phi", "tilt_lever", "psi_dot", "y_dot")]
+    err = np.abs(run.x[idx] - ref.x[idx]).max(axis=1) / np.abs(ref.x[idx]).max(axis=1)
+    assert np.all(err < 1e-5), err
+    assert calls[0] <= 450, calls[0]
+
+
+@pytest.mark.parametrize("variant", ["ttw", "bicycle"])
+def test_joint_generated_terms_equal_the_separate_functions(variant):
+    """``<variant>_rhs_terms`` (one CSE pass, constants hoisted) against the four separate generated
+    functions, at random states far from straight running: equal to 1e-12 of each term's size."""
+    from ttw_core.models import _ttw16_generated as gen
+
+    info = getattr(gen, f"{variant.upper()}_INFO")
+    rng = np.random.default_rng(7)
+    p = (0.5 + rng.random(len(info["params"]))).tolist()
+    c = getattr(gen, f"{variant}_constants")(p)
+    for _ in range(5):
+        q = rng.uniform(-0.3, 0.3, len(info["q_names"])).tolist()
+        u = rng.uniform(-2.0, 2.0, len(info["u_names"])).tolist()
+        joint = getattr(gen, f"{variant}_rhs_terms")(q, u, p, c)
+        sep = (getattr(gen, f"{variant}_mass_matrix")(q, p), getattr(gen, f"{variant}_forcing")(q, u, p)[:, 0],
+               getattr(gen, f"{variant}_load_map")(q, p), getattr(gen, f"{variant}_tyre_kinematics")(q, u, p)[:, 0])
+        for a, b in zip(joint, sep):
+            a, b = np.asarray(a, float), np.asarray(b, float)
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("saturating", [True, False])
+@pytest.mark.parametrize("mode", ["free", "locked"])
+def test_scalar_tyres_equal_the_array_tyre_model(saturating, mode):
+    """The right-hand side's tyres in Python floats against :meth:`MultibodySystem.tyre_loads` (numpy),
+    for slips and cambers up to the saturated range, lifted wheels (Fz clipped at 0) included."""
+    S = _model(tilt_lever_mode=mode).system
+    V = 65 / 3.6
+    loads = S._scalar_tyres(V, saturating)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        kin = rng.normal(size=6 * S.nw) * np.tile([0.3, 0.01, 0.2, 3.0, 0.5, 1.0], S.nw)
+        kin[5::6] += V
+        kin[1::6] += S.tyres.crown_radius_m + rng.uniform(-1.5, 0.5, S.nw) * S.tyres.pen0_m
+        abar = rng.uniform(-0.3, 0.3, S.lagged.size)
+        L, alpha = loads(kin.tolist(), abar.tolist())
+        L_ref, alpha_ref = S.tyre_loads(kin, abar, V, saturating)
+        np.testing.assert_allclose(L, L_ref, rtol=1e-13, atol=1e-9)
+        np.testing.assert_allclose(alpha, alpha_ref, rtol=1e-13, atol=1e-15)
