@@ -72,6 +72,39 @@ def _mf_slope(D, C, B, x):
     return D * np.cos(C * np.arctan(B * x)) * C * B / (1.0 + (B * x) ** 2)
 
 
+#: ``TTW_NUMBA=1``: compile the generated ``<variant>_rhs_terms`` with numba (optional; ``pip install
+#: numba``), cached on disk. Off by default: the first compilation of ``ttw_rhs_terms`` costs ~13 s of
+#: CPU (35 s on a loaded two-core machine), once per numba cache; a call then costs ~8 us instead of
+#: ~180 us (bench/bench_simulation.py). The results equal the interpreted code's (tested to 1e-12).
+NUMBA_ENV = "TTW_NUMBA"
+_COMPILED: dict = {}
+
+
+def compiled_rhs_terms(variant: str, *, force: bool = False):
+    """The numba-compiled ``<variant>_rhs_terms`` with the interpreted one's call signature (lists or
+    arrays in, ``(M, f, W, kin)`` out), or None when ``TTW_NUMBA`` is not ``1`` (and not ``force``)
+    or numba is not installed."""
+    import os
+
+    if not (force or os.environ.get(NUMBA_ENV, "") == "1"):
+        return None
+    if variant not in _COMPILED:
+        try:
+            import numba
+        except ImportError:
+            return None
+        jit = numba.njit(cache=True)(getattr(gen, f"{variant}_rhs_terms"))
+        asarray = np.asarray
+
+        def terms(q, u, p, consts, _jit=jit):
+            M, f, W, kin = _jit(asarray(q, dtype=float), asarray(u, dtype=float), asarray(p, dtype=float),
+                                tuple(consts))
+            return M, f, W, list(kin)
+
+        _COMPILED[variant] = terms
+    return _COMPILED[variant]
+
+
 @dataclass
 class MultibodySystem:
     """A generated assembly (``'ttw'`` or ``'bicycle'``) with its parameters, tyres and elements.
@@ -92,13 +125,8 @@ class MultibodySystem:
         self.info = getattr(gen, f"{self.variant.upper()}_INFO")
         self._fn = {k: getattr(gen, f"{self.variant}_{k}") for k in
                     ("mass_matrix", "forcing", "load_map", "tyre_kinematics", "linear_terms")}
-        self._fn_const = getattr(gen, f"{self.variant}_constants", None)
-        self._fn_terms = getattr(gen, f"{self.variant}_rhs_terms", None)
-        if self._fn_terms is None:                 # a module generated before rhs_terms existed
-            fn = self._fn
-            self._fn_const = lambda p: ()
-            self._fn_terms = lambda q, u, p, c: (fn["mass_matrix"](q, p), fn["forcing"](q, u, p)[:, 0],
-                                                 fn["load_map"](q, p), fn["tyre_kinematics"](q, u, p)[:, 0].tolist())
+        self._fn_const = getattr(gen, f"{self.variant}_constants")
+        self._fn_terms = compiled_rhs_terms(self.variant) or getattr(gen, f"{self.variant}_rhs_terms")
         self.nu = len(self.info["u_names"])
         self.nq = len(self.info["q_names"])        # generated coordinates (all but y and the spins)
         self.nw = len(self.info["wheel_names"])

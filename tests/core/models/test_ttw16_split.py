@@ -179,3 +179,50 @@ def test_scalar_tyres_equal_the_array_tyre_model(saturating, mode):
         L_ref, alpha_ref = S.tyre_loads(kin, abar, V, saturating)
         np.testing.assert_allclose(L, L_ref, rtol=1e-13, atol=1e-9)
         np.testing.assert_allclose(alpha, alpha_ref, rtol=1e-13, atol=1e-15)
+
+
+def _compiled_against_interpreted(variant):
+    from ttw_core.models import _ttw16_generated as gen
+    from ttw_core.models.ttw16_assembly import compiled_rhs_terms
+
+    info = getattr(gen, f"{variant.upper()}_INFO")
+    fast = compiled_rhs_terms(variant, force=True)
+    assert fast is not None
+    rng = np.random.default_rng(11)
+    p = (0.5 + rng.random(len(info["params"]))).tolist()
+    c = getattr(gen, f"{variant}_constants")(p)
+    for _ in range(5):
+        q = rng.uniform(-0.3, 0.3, len(info["q_names"])).tolist()
+        u = rng.uniform(-2.0, 2.0, len(info["u_names"])).tolist()
+        for a, b in zip(fast(q, u, p, c), getattr(gen, f"{variant}_rhs_terms")(q, u, p, c)):
+            a, b = np.asarray(a, float), np.asarray(b, float)
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+
+
+def test_numba_compiled_terms_equal_the_interpreted_ones_bicycle():
+    """The optional numba path (``TTW_NUMBA=1``) on the bicycle's terms (compiles in seconds)."""
+    pytest.importorskip("numba")
+    _compiled_against_interpreted("bicycle")
+
+
+@pytest.mark.slow
+def test_numba_compiled_multibody_run_equals_the_interpreted_one(monkeypatch):
+    """``TTW_NUMBA=1``: the TTW terms (compiling them costs ~13 s of CPU once per numba cache) equal to
+    1e-12, and a 0.5 s split run at 150 N m on fixed coarse steps of 4 samples (no step decisions that
+    a rounding difference could flip) to 1e-10 of each state's peak. (With the adaptive step the two
+    paths may choose different steps and then differ by the integrator's error, ~5e-8 here.)"""
+    pytest.importorskip("numba")
+    _compiled_against_interpreted("ttw")
+    t = np.arange(501) / 1000.0
+    u = _pulse_samples(t, 150.0)
+    runs = {}
+    for flag in ("0", "1"):
+        monkeypatch.setenv("TTW_NUMBA", flag)
+        sysn = _model().nonlinear_system(65 / 3.6)
+        A, B = sysn.linear_split
+        runs[flag] = simulate_split(sysn, A, B, t, u, np.zeros(len(sysn.state_names)), hold="foh", input_index=0,
+                                    roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0, rtol=1e3,
+                                    atol=1e3, max_coarse_samples=4, first_coarse_samples=4).x
+    peak = np.maximum(np.abs(runs["0"]).max(axis=1), 1e-300)
+    assert np.all(np.abs(runs["1"] - runs["0"]).max(axis=1) <= 1e-10 * peak)
