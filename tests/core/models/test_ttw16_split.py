@@ -68,16 +68,24 @@ def test_split_integrator_stops_at_capsize_where_lsoda_does():
 
 
 def test_simulate_uses_the_split_integrator_for_the_multibody_model():
-    """Through ``simulate``: the default nonlinear path of ttw_multibody equals the split run."""
+    """Through ``simulate``: the default nonlinear path of ttw_multibody equals the split run at
+    ``simulate``'s default rtol (None: :data:`SPLIT_RTOL`; a number: that rtol)."""
+    import inspect
+
     model = _model()
     res = simulate(model, 65 / 3.6, HalfSinePulse(20.0, 0.05), duration_s=0.3, method="nonlinear")
     sysn = model.nonlinear_system(65 / 3.6)
-    t = res.time_s
+    rtol = inspect.signature(simulate).parameters["rtol"].default
+    run = simulate_nonlinear(sysn, res.time_s, res.steer_torque_nm, np.zeros(len(sysn.state_names)), hold="foh",
+                             input_index=0, roll_index=sysn.state_names.index("phi"), roll_fn=None,
+                             roll_limit_rad=1.0, rtol=rtol, atol=1e-9)
     A, B = sysn.linear_split
-    split = simulate_split(sysn, A, B, t, res.steer_torque_nm, np.zeros(len(sysn.state_names)), hold="foh",
-                           input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0,
-                           rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(res.states["delta"], split.x[sysn.state_names.index("delta")], rtol=0, atol=1e-14)
+    split = simulate_split(sysn, A, B, res.time_s, res.steer_torque_nm, np.zeros(len(sysn.state_names)),
+                           hold="foh", input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0,
+                           rtol=1e-4 if rtol is None else rtol, atol=1e-9)
+    i = sysn.state_names.index("delta")
+    np.testing.assert_allclose(res.states["delta"], run.x[i], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(res.states["delta"], split.x[i], rtol=0, atol=1e-14)
 
 
 def test_split_integrator_is_third_order():
