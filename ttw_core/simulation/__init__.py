@@ -73,7 +73,7 @@ OUTPUT_UNITS = {"steer_angle": "rad", "roll_angle": "rad", "tilt_lever_angle": "
 def simulate(model: Model, speed_mps: float, torque: Any = None, *, duration_s: float,
              sample_rate_hz: float = 1000.0, pre_trigger_s: float = 0.0,
              initial_state: Any = None, method: str = "linear", hold: str = "foh",
-             roll_limit_rad: float | None = 1.0, rtol: float = 1e-6, atol: float = 1e-9) -> SimulationResult:
+             roll_limit_rad: float | None = 1.0, rtol: float | None = None, atol: float = 1e-9) -> SimulationResult:
     """Simulate the steering-impulse track test (Amati 2011 Sect. 4).
 
     Parameters
@@ -96,7 +96,9 @@ def simulate(model: Model, speed_mps: float, torque: Any = None, *, duration_s: 
         default; matches ``scipy.signal.lsim``) or ``'zoh'`` (constant; exact for a
         rectangular pulse whose edges are sample instants).
     roll_limit_rad : stop the run when ``|roll angle|`` exceeds it [rad] (None: never).
-    rtol, atol : ``solve_ivp`` tolerances (nonlinear path only; atol in state units).
+    rtol, atol : integrator tolerances (nonlinear path only; atol in state units). rtol None: the
+        integrator's default (solve_ivp 1e-6; the multibody model's linear-split integrator 1e-4,
+        :data:`ttw_core.simulation.nonlinear.SOLVE_IVP_RTOL` / ``SPLIT_RTOL``).
 
     Returns
     -------
@@ -120,7 +122,7 @@ def simulate(model: Model, speed_mps: float, torque: Any = None, *, duration_s: 
     time_s = time_grid(duration_s, sample_rate_hz, pre_trigger_s)
     u = sample_torque(torque, time_s)
     limit = _check_roll_limit(roll_limit_rad)
-    tolerances = _check_tolerance("rtol", rtol), _check_tolerance("atol", atol)
+    tolerances = (None if rtol is None else _check_tolerance("rtol", rtol)), _check_tolerance("atol", atol)
     if method == "linear":
         run = _run_linear(model, speed, time_s, 1.0 / float(sample_rate_hz), u, initial_state, hold, limit)
     else:
@@ -151,7 +153,7 @@ def _run_linear(model: Model, speed: float, time_s: np.ndarray, h: float, u: np.
 
 
 def _run_nonlinear(model: Model, speed: float, time_s: np.ndarray, u: np.ndarray, initial_state: Any, hold: str,
-                   limit: float, rtol: float, atol: float):
+                   limit: float, rtol: float | None, atol: float):
     system = _nonlinear_system(model, speed)
     names = tuple(system.state_names)
     default = np.zeros(len(names)) if system.initial_state is None else np.asarray(system.initial_state, float)
