@@ -189,15 +189,13 @@ def _labelled(preset, grid):
 @pytest.mark.parametrize("preset", sorted(TTW16_PRESETS))
 def test_fig13_labels_do_not_depend_on_the_speed_grid(preset):
     """eigen_sweep (the service's path) on five grids over 5-120 km/h: every Fig. 13 label sits on
-    the same eigenvalue at the common speeds 5, 10, ..., 120 km/h, from 15 km/h up on every grid,
-    and over the whole range on the fine grids (0.5, 1 km/h) and the irregular one."""
+    the same eigenvalue at the common speeds 5, 10, ..., 120 km/h on every grid, the 15 mm set's
+    low-speed wobble (two real roots below about 14 km/h) included."""
     ref = _labelled(preset, "1")
     for grid in GRIDS_KMH:
         got = _labelled(preset, grid)
-        low_ok = grid in ("0.5", "1", "irregular")
-        sel = np.ones(COMMON_KMH.size, bool) if low_ok else COMMON_KMH >= 15.0
         for lab in FIG13:
-            assert_allclose(got[lab][sel], ref[lab][sel], rtol=1e-8, atol=1e-8, err_msg=f"{preset} {grid} {lab}")
+            assert_allclose(got[lab], ref[lab], rtol=1e-8, atol=1e-8, err_msg=f"{preset} {grid} {lab}")
 
 
 def test_low_speed_wobble_of_the_15mm_set_on_coarse_grids():
