@@ -115,7 +115,7 @@ def test_concurrent_puts_answer_200_or_409_without_blaming_the_name(server):
     assert set(codes) <= {200, 409}, codes
     assert all("already exists" not in body["detail"] for s, body in results if s == 409)
     status, versions = server.request("GET", f"/vehicles/{vid}/versions")
-    assert [x["version"] for x in versions["items"]] == list(range(1, len(versions) + 1))
+    assert [x["version"] for x in versions["items"]] == list(range(1, len(versions["items"]) + 1))
 
 
 def _wait(server, url: str, timeout_s: float = 180) -> dict:

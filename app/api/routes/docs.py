@@ -1,5 +1,6 @@
 """The API documentation at ``/docs``, offline: Swagger UI's JavaScript and CSS come from the
-installed ``swagger-ui-bundle`` package (``swagger_ui_bundle.swagger_ui_path``), never from a CDN,
+installed ``swagger-ui-bundle-v2`` package (Swagger UI 5.x, which reads FastAPI's OpenAPI 3.1; the
+older ``swagger-ui-bundle`` ships 4.15, which refuses it), ``swagger_ui_bundle.swagger_ui_path``, never from a CDN,
 so the page works on a machine without internet. ReDoc is not served (no packaged bundle).
 Nothing here is in the OpenAPI schema.
 """

@@ -11,10 +11,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.timeout(90)]
 LOCAL = {"127.0.0.1", "localhost", "::1", "[::1]"}
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "server side: /docs serves Swagger UI 4.15.5 from swagger-ui-bundle 1.1.0, which cannot render the OpenAPI "
-    "3.1.0 document FastAPI writes ('The provided definition does not specify a valid version field'); it needs a "
-    "Swagger UI >= 5 bundle (e.g. the swagger-ui-bundle-v2 or fastapi-offline package). Measured 2026-12-15 13:52"))
 def test_docs_render_the_operations_offline(dash, context):
     blocked: list[str] = []
 
