@@ -232,3 +232,12 @@ def dash(page, server) -> Dashboard:
 def example_log() -> Path:
     """The shipped synthetic log: CT29, 77 km/h, modes 2.1 Hz / 1.4 1/s and 7.6 Hz / 5.5 1/s (its header)."""
     return EXAMPLE_LOG
+
+
+def pytest_collection_modifyitems(config, items):
+    """With pytest-xdist (``-n 2 --dist loadgroup``, the default run) every browser test runs on one worker,
+    one after the other, while the other worker takes the rest: one Chromium at a time on 2 cores."""
+    here = Path(__file__).resolve().parent
+    for item in items:
+        if here in Path(str(item.fspath)).resolve().parents:
+            item.add_marker(pytest.mark.xdist_group("browser"))
