@@ -16,11 +16,13 @@ standard errors come from the Jacobian at the solution.
 Modules: :mod:`.inputs` (the record, the window, the block-averaged search
 record), :mod:`.starts` (starting values), :mod:`.order` (which fits compete,
 the choice of K and R), :mod:`.rules` (the "not resolved" rule),
-:mod:`.assemble` (covariance, whiteness and the :class:`FitResult`).
+:mod:`.assemble` (covariance, whiteness and the :class:`FitResult`),
+:mod:`.quantisation` (the mean bias of readings whose noise is below an ADC step).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Sequence
 
 import numpy as np
@@ -28,7 +30,7 @@ import numpy as np
 from ..io.logs import TrackLog, check_time
 from . import varpro
 from .assemble import Solved, assemble_result
-from .basis import ModelSpec
+from .basis import ModelSpec, design_matrix
 from .inputs import (
     SEARCH_RATE_HZ,
     block_average,
@@ -39,6 +41,7 @@ from .inputs import (
     resolve_window,
 )
 from .noise import fit_ar, whiten
+from .quantisation import MAX_CORRECTED_NOISE_STEPS, detect_step, expected_reading, noise_sd_mle
 from .order import invalid_reason, order_candidates, select_order, unresolved_modes
 from .result import FitResult
 from .rules import RESOLUTION_RULES
@@ -53,12 +56,15 @@ DEFAULT_LAGS = 20
 DEFAULT_ALPHA = 0.01
 #: Valid orders of the search tried in turn (by BIC) when the refit of the chosen one on the record is not valid.
 MAX_REFIT_TRIES = 3
+#: Fixed-point rounds of the quantisation-bias correction (:func:`_debias_quantisation`).
+QUANTISATION_ITERATIONS = 3
 
 
 def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = None, n_modes: int | None = None,
               n_real: int | None = None, baseline: str = "offset", window=None, max_modes: int = DEFAULT_MAX_MODES,
               max_real: int = DEFAULT_MAX_REAL, noise_model: str = "ar", lags: int = DEFAULT_LAGS,
-              alpha: float = DEFAULT_ALPHA, search_rate_hz: float | None = None) -> FitResult:
+              alpha: float = DEFAULT_ALPHA, search_rate_hz: float | None = None,
+              quantisation_correction: bool = True) -> FitResult:
     """Fit Eq. 9 (K damped modes + R real terms + baseline) to a free decay.
 
     Parameters
@@ -90,6 +96,10 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
         comes. Use it only when every mode lies far below ``search_rate_hz / 2``;
         :func:`fit_log` uses 200 Hz (the TTW's modes lie below 15 Hz, Fig. 14).
         None (default): the search runs on the record itself.
+    quantisation_correction : when True (default), channels whose readings lie on a
+        uniform grid (an ADC) with noise below one step are refitted on the readings
+        less their mean quantisation bias (:func:`_debias_quantisation`,
+        :mod:`.quantisation`), and a note says so.
 
     Returns
     -------
@@ -194,10 +204,59 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     notes += found.notes
     fit, refit_notes = _refit(found, Y0, valid, sig, dt, noise_model, auto_k)
     notes += refit_notes
+    Y_fit = Y
+    if fit.valid and quantisation_correction:
+        fit, Y_fit, q_note = _debias_quantisation(fit, Y, valid, sig, dt, names, noise_model, auto_k)
+        notes += q_note
     method = "bic" if (n_modes is None or n_real is None) else "fixed"
     search_note = "" if q == 1 else f" on the record block-averaged over {q} samples ({1 / coarse.dt:.4g} Hz)"
-    return assemble_result(fit, Y, valid, t, dt, names, units, order_candidates(found.done), method,
-                           starts.pencil.singular_values, win_method, lags, alpha, meta, notes, search_note)
+    res = assemble_result(fit, Y_fit, valid, t, dt, names, units, order_candidates(found.done), method,
+                          starts.pencil.singular_values, win_method, lags, alpha, meta, notes, search_note)
+    if Y_fit is not Y:
+        res = dataclasses.replace(res, observed=Y, residual=np.where(valid[:, None], Y - res.fitted_signal, np.nan))
+    return res
+
+
+def _debias_quantisation(fit: Solved, Y, valid, sig, dt, names, noise_model: str, automatic: bool):
+    """Refit the chosen order on the readings less their quantisation bias (:mod:`.quantisation`).
+
+    Channels on a uniform grid whose noise (:func:`~ttw_core.fitting.quantisation.noise_sd_mle`) is below
+    ``MAX_CORRECTED_NOISE_STEPS`` steps get ``q - (E[q | mu_hat] - mu_hat)``, ``mu_hat`` the current fit;
+    ``QUANTISATION_ITERATIONS`` rounds. Returns (fit, corrected record, notes); the input fit and record
+    when no channel needs it or a refit is not valid.
+    """
+    quant = [detect_step(Y[valid, c]) for c in range(Y.shape[1])]
+    if not any(quant):
+        return fit, Y, []
+    n = Y.shape[0]
+    spec, cur, Yc = fit.spec, fit, Y
+    used: dict[int, float] = {}
+    for it in range(QUANTISATION_ITERATIONS):
+        Phi = design_matrix(cur.sol.theta, spec, n, dt)
+        coef = np.linalg.lstsq(Phi[valid], Y[valid], rcond=None)[0]
+        mu = Phi @ coef
+        Ynew = Y.copy()
+        for c, qz in enumerate(quant):
+            if qz is None:
+                continue
+            s = noise_sd_mle(Y[valid, c], mu[valid, c], qz)
+            if it == 0 and s >= MAX_CORRECTED_NOISE_STEPS * qz.step:
+                continue
+            if it > 0 and c not in used:
+                continue
+            used[c] = s / qz.step
+            Ynew[:, c] = Y[:, c] - (expected_reading(mu[:, c], qz, s) - mu[:, c])
+        if not used:
+            return fit, Y, []
+        new, _ = _fit_on_record(spec, cur.sol.theta, np.where(valid[:, None], Ynew, 0.0), valid, sig, dt,
+                                noise_model, automatic)
+        if new is None:
+            break
+        cur, Yc = new, Ynew
+    if cur is fit:
+        return fit, Y, []
+    what = ", ".join(f"{names[c]} (step {quant[c].step:.3g}, noise {used[c]:.2f} steps)" for c in sorted(used))
+    return cur, Yc, [f"quantisation: the readings' mean bias E[q | mu] - mu removed before the fit on {what}"]
 
 
 def _channel_weights(Y: np.ndarray, valid: np.ndarray) -> np.ndarray:

@@ -111,18 +111,21 @@ def test_realistic_ar1_noise_logs():
 
 @pytest.mark.slow
 def test_realistic_ar1_noise_logs_54():
-    """Measured (54 logs, seed 0): 54 converge, 38 succeed. AR(1) noise of the same variance is 16 times denser
-    in power at the wobble, and the wobble's frequency bound exceeds 5 % on 16 logs (30-51 km/h): no fit can
-    resolve those with honest standard errors; they are reported unresolved (|z| < 2.1) or resolved within
-    their errors. The weave is right on every log but three (see below).
+    """Measured (54 logs, seed 0): 54 converge, 40 succeed (38 before the quantisation correction). AR(1) noise
+    of the same variance is 16 times denser in power at the wobble, and the wobble's frequency bound exceeds 5 %
+    on 16 logs (30-51 km/h): no fit can resolve those with honest standard errors; they are reported unresolved
+    or resolved within their errors. 28 logs carry both modes; 27 succeed.
 
-    Not met: on three ttw_ct46 logs at 88, 92 and 100 km/h, which carry both modes, the joint fit's weave decay
-    rate is 24-26 % high (4-6 standard errors); fitted alone, delta (2.79 +- 0.15 1/s at 92 km/h) and phi_l
-    (2.58 +- 0.25) agree with the truth (2.58). Listed here until found."""
+    Found: on ttw_ct46 at 92 and 100 km/h the joint weave decay rate was 24 % high and 26 % low because the
+    tilt-lever channel's noise is only 0.15-0.2 ADC steps (its readings are biased, E[q] != mu); the fit now
+    removes that bias (ttw_core.fitting.quantisation; test_eq9_quantisation.py) and both succeed.
+    Not met: ttw_ct46 at 88 km/h, weave decay rate 24 % high (6 standard errors). Not quantisation (the same
+    seed at 88.0 km/h: 3.31 1/s quantised, 3.32 unquantised, truth 2.68) nor the window start (3.11-3.21 from
+    0.45 or 0.50 s instead of 0.41 s); with the noise model "white" 3.10-3.14. Listed here until found."""
     bad, ok, _ = _assess(log_set(54, seed=0, noise="ar1"))
-    known = {"ttw_ct46_88_17790420", "ttw_ct46_92_1389828893", "ttw_ct46_100_2141492030"}
+    known = {"ttw_ct46_88_17790420"}
     assert [b for b in bad if b[0] not in known] == [], bad
-    assert len(bad) <= len(known) and ok >= 38, (bad, ok)
+    assert len(bad) <= len(known) and ok >= 40, (bad, ok)
 
 
 def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave():

@@ -34,9 +34,10 @@ def test_pole_zscores_between_a_model_and_its_own_logs_stay_small(noise):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met: measured 2026-12-15 (30 logs, seed 707) white: 116 z-scores, sd "
-                                       "1.81, 7.8 % beyond 3 (max 9.1); AR(1): 120, sd 1.54, 5.0 % beyond 3 (max "
-                                       "4.6); mostly the weave of ttw_ct46 (the weave bias of test_eq9_realistic)")
+@pytest.mark.xfail(strict=True, reason="not met: measured 2026-12-15 with the quantisation correction (30 logs, "
+                                       "seed 707) white: 116 z-scores, sd 1.83, 9.5 % beyond 3 (max 7.7); AR(1): "
+                                       "120, sd 1.53, 4.2 % beyond 3 (max 4.7); mostly weaves (ttw_ct46 and "
+                                       "ttw_ct29); before the correction sd 1.81 and 1.54")
 @pytest.mark.parametrize("noise", ["white", "ar1"])
 def test_pole_zscores_are_standard_normal_on_coloured_noise(noise):
     """30 logs, about 120 z-scores: their sd within 0.7-1.4 and at most 3 % beyond |z| > 3 (a standard normal

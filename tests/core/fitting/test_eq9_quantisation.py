@@ -1,0 +1,79 @@
+"""The quantisation-bias correction of the Eq. 9 fit (``ttw_core.fitting.quantisation``, issue 11).
+
+A reading ``q = step * round((mu + e) / step)`` with noise ``e`` well below a step is a biased measurement of
+``mu``. The expected reading is checked against a Monte-Carlo simulation of the quantiser (no shared code), the
+noise estimate against the sd that made the readings, and the correction on the realistic log where it matters
+(``ttw_ct46`` at 92 km/h, AR(1) noise: the tilt-lever channel's noise is about 0.2 steps).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from realistic_logs import PRESETS, make_log
+from ttw_core.fitting import fit_log
+from ttw_core.fitting.quantisation import Quantiser, detect_step, expected_reading, noise_sd_mle
+
+STEP = math.radians(110.0) / 2 ** 12
+
+
+@pytest.mark.parametrize("noise_steps", [0.12, 0.3, 0.7])
+def test_expected_reading_matches_a_simulated_quantiser(noise_steps):
+    rng = np.random.default_rng(3)
+    mu = np.linspace(-2.3, 1.9, 41) * STEP + 0.25 * STEP
+    draws = 40_000
+    q = np.round((mu[None, :] + rng.normal(0.0, noise_steps * STEP, (draws, mu.size))) / STEP) * STEP
+    mc, mc_se = q.mean(axis=0), q.std(axis=0) / math.sqrt(draws)
+    got = expected_reading(mu, Quantiser(STEP, 0.0), noise_steps * STEP)
+    assert np.all(np.abs(got - mc) <= 4.0 * mc_se + 1e-6 * STEP), np.max(np.abs(got - mc) / mc_se)
+    if noise_steps < 0.2:                       # the bias is real there, so the check above is not vacuous
+        assert np.max(np.abs(mc - mu)) > 0.2 * STEP
+
+
+@pytest.mark.parametrize("noise_steps", [0.15, 0.4, 0.8])
+@pytest.mark.parametrize("signal", ["sweeping", "dwelling"])
+def test_noise_sd_from_the_readings_of_a_known_signal(noise_steps, signal):
+    """Within 5 % of the sd that made the readings, whether the signal sweeps over many steps or dwells near
+    one level (as a decayed log does). The residual's variance less step^2 / 12 is checked to fail on the
+    dwelling signal with little noise, where the rounding absorbs the noise."""
+    rng = np.random.default_rng(11)
+    t = np.arange(20_000) * 1e-3
+    if signal == "sweeping":
+        mu = 3.0 * STEP * np.sin(2 * math.pi * 0.7 * t) + 0.1 * STEP * t
+    else:
+        mu = STEP * (0.1 + 0.01 * t)
+    q = np.round((mu + rng.normal(0.0, noise_steps * STEP, t.size)) / STEP) * STEP
+    s = noise_sd_mle(q, mu, Quantiser(STEP, 0.0))
+    assert abs(s / (noise_steps * STEP) - 1.0) < 0.05, s / STEP
+    naive = math.sqrt(max(np.var(q - mu) - STEP ** 2 / 12, 0.0))
+    if noise_steps < 0.2 and signal == "dwelling":
+        assert abs(naive / (noise_steps * STEP) - 1.0) > 0.3, naive / STEP
+
+
+def test_detect_step():
+    rng = np.random.default_rng(5)
+    y = np.sin(np.arange(3000) * 0.01) * 20 * STEP + rng.normal(0, STEP, 3000)
+    found = detect_step(np.round(y / STEP) * STEP)
+    assert found is not None and abs(found.step / STEP - 1.0) < 1e-9
+    assert detect_step(y) is None                                  # not on a grid
+    assert detect_step(np.round(y / STEP) * STEP + 0.3 * STEP).step == pytest.approx(STEP)
+
+
+def test_the_correction_brings_the_ct46_weave_within_tolerance():
+    """ttw_ct46 at 92 km/h, AR(1) noise (the log of the 54-log set, seed 0): measured without the correction
+    the weave decay rate 3.20 +- 0.11 1/s against the truth 2.58 (24 % high); with it 3.06 (18.6 %)."""
+    rng = np.random.default_rng(0)
+    seeds = [int(rng.integers(2 ** 31)) for _ in range(54)]
+    i = seeds.index(1389828893)
+    log, truth = make_log(seeds[i], PRESETS[i % 3], float(np.linspace(30.0, 100.0, 54)[i]), noise="ar1")
+    s_true = -truth.weave.real
+    errors = {}
+    for qc in (False, True):
+        fit = fit_log(log, quantisation_correction=qc)
+        weave = min(fit.modes, key=lambda m: abs(m.frequency_hz - truth.weave.imag / (2 * math.pi)))
+        errors[qc] = abs(weave.decay_rate_per_s - s_true) / s_true
+        assert any("quantisation" in n for n in fit.notes) == qc
+    assert errors[False] > 0.2 and errors[True] < 0.2, errors
