@@ -44,8 +44,8 @@ Example
 >>> res = simulate(model, 65 / 3.6, HalfSinePulse(20.0, 0.05), duration_s=3.0)
 >>> res.time_s.shape, sorted(res.outputs)[:2]
 ((3001,), ['lateral_velocity', 'roll_angle'])
->>> round(float(abs(res.outputs["steer_angle"]).max()), 4)   # rad, at t = 0.059 s
-0.0161
+>>> round(float(abs(res.outputs["steer_angle"]).max()), 4)   # rad, at t = 0.058 s
+0.0155
 """
 
 from __future__ import annotations

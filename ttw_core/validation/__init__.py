@@ -1,7 +1,9 @@
 """The validation loop: compare a model with track-test logs, diagnose what it
 is missing, and (with the service) accept a candidate as a new vehicle version.
 
->>> from ttw_core.validation import compare, diagnose   # doctest: +SKIP
+>>> from ttw_core.validation import compare, diagnose
+>>> diagnose.__module__, compare.__module__
+('ttw_core.validation.diagnose', 'ttw_core.validation.compare')
 """
 
 from .compare import ChannelError, Comparison, LogComparison, ModeComparison, WindowError, compare

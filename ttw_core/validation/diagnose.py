@@ -362,9 +362,13 @@ def _is_evidence(c: Candidate) -> bool:
     return c.delta_bic < -EVIDENCE_THRESHOLD and c.error_reduction > MIN_ERROR_REDUCTION
 
 
-def _fmt_values(c: Candidate) -> str:
+def _fmt_values(c: Candidate, *, bare: bool = False) -> str:
+    """``name = value +- se`` per fitted value; ``bare``: a single value named like the candidate
+    without its name again (``Recalibrate h_m to 0.61 +- 0.01``, not ``h_m to h_m = ...``)."""
+    one_named = bare and list(c.values) == [c.name]
+
     def one(k: str, v: float) -> str:
-        text = f"{k} = {v:.4g} +- {c.standard_errors.get(k, float('nan')):.2g}"
+        text = (f"{v:.4g}" if one_named else f"{k} = {v:.4g}") + f" +- {c.standard_errors.get(k, float('nan')):.2g}"
         if k in c.priors:
             mean, sd = c.priors[k]
             text += f" (prior {mean:.4g} +- {sd:.2g}, {(v - mean) / sd:+.1f} sd)"
@@ -423,7 +427,9 @@ def _verdict(baseline: Comparison, cands: Sequence[Candidate]) -> tuple[str, str
     else:
         chosen = best_param if best_param is not None else best
         verdict = "recalibrate"
-        text = (f"Recalibrate {chosen.name} to {_fmt_values(chosen)}: error {baseline.total_error:.3f} -> "
+        target = (f"to {_fmt_values(chosen, bare=True)}" if list(chosen.values) == [chosen.name]
+                  else f"({_fmt_values(chosen)})")
+        text = (f"Recalibrate {chosen.name} {target}: error {baseline.total_error:.3f} -> "
                 f"{chosen.error_after:.3f} (noise floor {baseline.noise_floor:.3f}), criterion {chosen.delta_bic:+.1f}.")
         if best_effect is not None:
             text += f" No effect does clearly better (best: {best_effect.name}, {best_effect.delta_bic:+.1f})."

@@ -54,3 +54,20 @@ def test_comparison_reports_where_the_model_fails(mismatch):
     json.dumps(d)
     after = compare(model, logs, calibrate=["steer_damping_Nms_per_rad"])
     assert after.total_error < c.total_error
+
+
+def test_a_recalibration_verdict_names_its_parameter_once():
+    """Issue 14: "Recalibrate X to X = 11 +- 0.021" named the parameter twice."""
+    from ttw_core.validation.diagnose import _fmt_values
+
+    class C:
+        name = "steer_damping_Nms_per_rad"
+        values = {"steer_damping_Nms_per_rad": 11.013}
+        standard_errors = {"steer_damping_Nms_per_rad": 0.021}
+        priors = {}
+
+    assert _fmt_values(C, bare=True) == "11.01 +- 0.021"
+    assert _fmt_values(C) == "steer_damping_Nms_per_rad = 11.01 +- 0.021"
+    C.values = {"a": 1.0, "b": 2.0}
+    C.standard_errors = {"a": 0.1, "b": 0.2}
+    assert _fmt_values(C, bare=True) == "a = 1 +- 0.1, b = 2 +- 0.2"
