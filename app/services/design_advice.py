@@ -7,13 +7,11 @@ class and its bounds, modes against the model's labels, the speed band), so a ba
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from ttw_core.studies import DesignVariable, Target, advise
@@ -21,11 +19,11 @@ from ttw_core.studies.grid import check_labels
 from ttw_core.studies.parameters import resolve_field
 from ttw_core.units import kmh_to_mps, mps_to_kmh
 
-from ..db.models import Job
 from ..schemas.design_advice import DesignAdviceItem, DesignAdviceOut, DesignAdviceRequest
 from .analyses import check_speeds, expand_speeds
-from .errors import InvalidRequest, NotFound
+from .errors import InvalidRequest
 from .outcomes import Outcome
+from .parameter_studies import newest_jobs, stored_or_job
 from .parameters import resolve_spec, task_model
 from .tasks import Task, TaskContext, package_version
 
@@ -112,25 +110,12 @@ def compute_design_advice(task: Task, ctx: TaskContext) -> DesignAdviceOut:
 
 def get(session: Session, services: Services, advice_id: str) -> Outcome:
     """The stored advice (200), its job while unfinished (202), or 404."""
-    body = services.store.lookup(advice_id)
-    if body is not None and json.loads(body).get("id") == advice_id and "feasible" in json.loads(body):
-        return Outcome(body=body)
-    job = session.execute(select(Job).where(Job.kind == KIND, Job.result_key == advice_id)
-                          .order_by(Job.created_at.desc()).limit(1)).scalar_one_or_none()
-    if job is None:
-        raise NotFound("design advice", advice_id)
-    if job.state in ("queued", "running"):
-        return Outcome(job=job)
-    raise NotFound("design advice", f"{advice_id} ({job.state}; see /api/v1/jobs/{job.id})")
+    return stored_or_job(session, services, kind=KIND, what="design advice", key=advice_id,
+                         is_result=lambda data: "feasible" in data)
 
 
 def list_advice(session: Session, *, limit: int, offset: int) -> tuple[list[DesignAdviceItem], int]:
-    newest = (select(Job.result_key, func.max(Job.created_at).label("at")).where(Job.kind == KIND)
-              .group_by(Job.result_key).subquery())
-    total = int(session.execute(select(func.count()).select_from(newest)).scalar_one())
-    rows = session.execute(
-        select(Job).join(newest, (Job.result_key == newest.c.result_key) & (Job.created_at == newest.c.at))
-        .where(Job.kind == KIND).order_by(Job.created_at.desc()).limit(limit).offset(offset)).scalars().all()
+    rows, total = newest_jobs(session, KIND, limit=limit, offset=offset)
     return [DesignAdviceItem(id=j.result_key, job_id=j.id, state=j.state, progress=j.progress,
                              model=(j.request or {}).get("model", "?"),
                              vehicle_id=(j.request or {}).get("inputs", {}).get("vehicle_id"),

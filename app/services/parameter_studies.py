@@ -281,32 +281,45 @@ def _uncertainty_out(st, u: dict[str, Any]) -> dict[str, Any]:
 
 # -- reading -----------------------------------------------------------------------------------------
 
-def _latest_job(session: Session, key: str) -> Job | None:
-    return session.execute(select(Job).where(Job.kind == KIND, Job.result_key == key)
-                           .order_by(Job.created_at.desc()).limit(1)).scalar_one_or_none()
+def stored_or_job(session: Session, services: Services, *, kind: str, what: str, key: str,
+                  is_result: Callable[[dict], bool] = lambda data: True) -> Outcome:
+    """The stored result ``key`` of a job ``kind`` (200), its newest job while unfinished (202), or 404.
 
-
-def get(session: Session, services: Services, study_id: str) -> Outcome:
-    """The stored study (200), its job while unfinished (202), or 404."""
-    body = services.store.lookup(study_id)
-    if body is not None and json.loads(body).get("id") == study_id:
-        return Outcome(body=body)
-    job = _latest_job(session, study_id)
+    A stored body counts when its ``id`` is ``key`` and ``is_result`` accepts it; ``what`` names
+    the resource in the 404 (which points at the failed or cancelled job when there is one)."""
+    body = services.store.lookup(key)
+    if body is not None:
+        data = json.loads(body)
+        if data.get("id") == key and is_result(data):
+            return Outcome(body=body)
+    job = session.execute(select(Job).where(Job.kind == kind, Job.result_key == key)
+                          .order_by(Job.created_at.desc()).limit(1)).scalar_one_or_none()
     if job is None:
-        raise NotFound("parameter study", study_id)
+        raise NotFound(what, key)
     if job.state in ("queued", "running"):
         return Outcome(job=job)
-    raise NotFound("parameter study", f"{study_id} ({job.state}; see /api/v1/jobs/{job.id})")
+    raise NotFound(what, f"{key} ({job.state}; see /api/v1/jobs/{job.id})")
 
 
-def list_studies(session: Session, *, limit: int, offset: int) -> tuple[list[ParameterStudyItem], int]:
-    """Studies, newest first: the newest job of each study id."""
-    newest = (select(Job.result_key, func.max(Job.created_at).label("at")).where(Job.kind == KIND)
+def newest_jobs(session: Session, kind: str, *, limit: int, offset: int) -> tuple[Sequence[Job], int]:
+    """The newest job of each result key of ``kind``, newest first (one page), and how many keys."""
+    newest = (select(Job.result_key, func.max(Job.created_at).label("at")).where(Job.kind == kind)
               .group_by(Job.result_key).subquery())
     total = int(session.execute(select(func.count()).select_from(newest)).scalar_one())
     rows = session.execute(
         select(Job).join(newest, (Job.result_key == newest.c.result_key) & (Job.created_at == newest.c.at))
-        .where(Job.kind == KIND).order_by(Job.created_at.desc()).limit(limit).offset(offset)).scalars().all()
+        .where(Job.kind == kind).order_by(Job.created_at.desc()).limit(limit).offset(offset)).scalars().all()
+    return rows, total
+
+
+def get(session: Session, services: Services, study_id: str) -> Outcome:
+    """The stored study (200), its job while unfinished (202), or 404."""
+    return stored_or_job(session, services, kind=KIND, what="parameter study", key=study_id)
+
+
+def list_studies(session: Session, *, limit: int, offset: int) -> tuple[list[ParameterStudyItem], int]:
+    """Studies, newest first: the newest job of each study id."""
+    rows, total = newest_jobs(session, KIND, limit=limit, offset=offset)
     items = []
     for j in rows:
         req = j.request or {}
