@@ -46,7 +46,7 @@ from ..models.base import Model
 from ..stability import eigen_sweep
 from .grid import build_point_model, check_labels
 from .modal import sweep_curves
-from .parameters import nominal_value, resolve_field
+from .parameters import check_unique_names, nominal_value, resolve_field
 
 #: Margin returned for a point that cannot be evaluated (invalid set, label missing).
 INVALID_MARGIN = -1e3
@@ -187,11 +187,7 @@ class _Problem:
 
 
 def _check(model: Model, variables: Sequence[DesignVariable], target: Target) -> np.ndarray:
-    if not variables:
-        raise ValueError("variables: give at least one parameter the designer may change")
-    names = [x.name for x in variables]
-    if len(set(names)) != len(names):
-        raise ValueError(f"variables: a parameter appears twice ({names})")
+    check_unique_names(variables, "variables", "give at least one parameter the designer may change")
     for x in variables:
         b = resolve_field(type(model.params), x.name)
         if not x.high > x.low:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..models.base import Model
 from .modal import Crossing, ModeCurves, stable_bands, tracked_curves
-from .parameters import GridAxis, apply_values
+from .parameters import GridAxis, apply_values, check_unique_names
 
 #: Points per chunk handed to ``map_chunks``.
 GRID_CHUNK_POINTS = 16
@@ -160,12 +160,8 @@ def grid_study(model: Model, axes: Sequence[GridAxis], speeds_mps: Any, labels: 
     ------
     ValueError naming the parameter, speed or label that is wrong.
     """
-    axes = tuple(axes)
-    if not axes:
-        raise ValueError("axes: at least one parameter axis is needed")
+    axes = check_unique_names(axes, "axes", "at least one parameter axis is needed")
     names = [a.name for a in axes]
-    if len(set(names)) != len(names):
-        raise ValueError(f"axes: a parameter appears twice ({names})")
     for a in axes:
         a.check(type(model.params))
     v = model.check_speeds(speeds_mps)

@@ -131,6 +131,18 @@ def apply_values(params: ParameterSet, names: Sequence[str], values: Sequence[fl
     return params.with_overrides(overrides(names, values))
 
 
+def check_unique_names(items: Sequence[Any], field: str, empty: str) -> tuple:
+    """``items`` (each with a ``name``) as a tuple; ValueError naming ``field`` when there are
+    none (``empty`` says what is missing) or a parameter name appears twice."""
+    items = tuple(items)
+    if not items:
+        raise ValueError(f"{field}: {empty}")
+    names = [x.name for x in items]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{field}: a parameter appears twice ({names})")
+    return items
+
+
 @dataclass(frozen=True)
 class GridAxis:
     """One axis of a parameter grid: a field name and its values [the field's SI unit]."""

@@ -38,7 +38,7 @@ from ..models.base import Model
 from ..stability import eigen_sweep
 from .grid import MapChunks, build_point_model, check_labels
 from .modal import ModeCurves, batched_curves, tracked_curves
-from .parameters import Distribution
+from .parameters import Distribution, check_unique_names
 from .sensitivity import correlation_ratio, saltelli_indices, sobol_design
 
 Sampling = Literal["lhs", "sobol"]
@@ -209,12 +209,8 @@ def uncertainty_study(model: Model, distributions: Sequence[Distribution], n_sam
     ------
     ValueError naming the parameter, label or argument that is wrong.
     """
-    dists = tuple(distributions)
-    if not dists:
-        raise ValueError("distributions: declare at least one uncertain parameter")
+    dists = check_unique_names(distributions, "distributions", "declare at least one uncertain parameter")
     names = [d.name for d in dists]
-    if len(set(names)) != len(names):
-        raise ValueError(f"distributions: a parameter appears twice ({names})")
     for d in dists:
         d.check(type(model.params))
     if method not in ("batched", "tracked"):
