@@ -12,70 +12,20 @@ Bounded: a few dozen requests per race, every request with a timeout, the module
 from __future__ import annotations
 
 import http.client
-import json
 import os
 import signal
-import socket
 import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
-API = "/api/v1"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Server:
-    def __init__(self, port: int):
-        self.port = port
-
-    def request(self, method: str, path: str, body=None, timeout: float = 60.0) -> tuple[int, dict | list | None]:
-        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
-        try:
-            data = None if body is None else json.dumps(body).encode()
-            conn.request(method, API + path, body=data, headers={"Content-Type": "application/json"})
-            r = conn.getresponse()
-            raw = r.read()
-            return r.status, (json.loads(raw) if raw else None)
-        finally:
-            conn.close()
-
-
-def _start(tmp, argv: list[str], **env_extra: str) -> tuple[subprocess.Popen, "Server"]:
-    """A real server on 127.0.0.1 in ``tmp`` (its own SQLite database), once /health answers."""
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
-    env.update(TTW_DATA_DIR=str(tmp / "data"), PYTHONPATH=str(ROOT), TTW_LOG_LEVEL="warning",
-               OPENBLAS_NUM_THREADS="1", **env_extra)
-    proc = subprocess.Popen([sys.executable, "-m", *argv, "--host", "127.0.0.1", "--port", str(port)],
-                            cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    srv = Server(port)
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            if srv.request("GET", "/health", timeout=2)[0] == 200:
-                return proc, srv
-        except OSError:
-            pass
-        if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            raise AssertionError(proc.stderr.read().decode()[-3000:])
-        time.sleep(0.1)
+from helpers import API, start_server
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    proc, srv = _start(tmp_path_factory.mktemp("races"), ["app.cli", "serve"], TTW_JOB_WORKERS="2")
+    proc, srv = start_server(tmp_path_factory.mktemp("races"), ["app.cli", "serve"], TTW_JOB_WORKERS="2")
     yield srv
     proc.send_signal(signal.SIGINT)
     try:
@@ -212,7 +162,7 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list child processes")
 def test_job_worker_processes_leave_when_the_server_is_killed(tmp_path):
     """SIGKILL of the server (no shutdown) must not leave its job worker processes running as orphans."""
-    proc, srv = _start(tmp_path, ["uvicorn", "app.main:app"])
+    proc, srv = start_server(tmp_path, ["uvicorn", "app.main:app"])
     try:
         status, acc = srv.request("POST", "/analyses/root-locus?background=true",
                                   {"preset": "ttw_ct29", "speeds_kmh": [20, 40, 60]})

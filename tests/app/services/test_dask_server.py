@@ -4,59 +4,24 @@ SIGKILLed mid-job its workers leave with it and the next start marks the job fai
 
 from __future__ import annotations
 
-import http.client
-import json
 import os
-import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[3]
-API = "/api/v1"
+from helpers import LiveServer, start_server
 
 pytest.importorskip("distributed")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _request(port: int, method: str, path: str, body=None, timeout: float = 60.0):
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
-    try:
-        conn.request(method, API + path, body=None if body is None else json.dumps(body).encode(),
-                     headers={"Content-Type": "application/json"})
-        r = conn.getresponse()
-        raw = r.read()
-        return r.status, (json.loads(raw) if raw else None)
-    finally:
-        conn.close()
+    return LiveServer(port).request(method, path, body, timeout=timeout)
 
 
 def _start(tmp: Path) -> tuple[subprocess.Popen, int]:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("TTW_")}
-    env.update(TTW_DATA_DIR=str(tmp / "data"), PYTHONPATH=str(ROOT), TTW_LOG_LEVEL="warning",
-               OPENBLAS_NUM_THREADS="1", TTW_DASK_WORKERS="2")
-    proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1", "--port",
-                             str(port)], cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 90
-    while True:
-        try:
-            if _request(port, "GET", "/health", timeout=2)[0] == 200:
-                return proc, port
-        except OSError:
-            pass
-        if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            raise AssertionError(proc.stderr.read().decode()[-3000:])
-        time.sleep(0.1)
+    proc, srv = start_server(tmp, ["uvicorn", "app.main:app"], startup_timeout_s=90, TTW_DASK_WORKERS="2")
+    return proc, srv.port
 
 
 def _descendants(pid: int) -> list[int]:
