@@ -8,6 +8,8 @@ with the candidate ``steer_damping_Nms_per_rad``.
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(150)]
@@ -150,10 +152,14 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     assert rms["2"] < rms["1"]
     dash.shot("time-histories-versions")
 
-    # a second load of the same study picks a free name instead of a 409
+    # a second load of the same study picks a free name instead of a 409 ("study X (k)", k >= 2: other
+    # browser tests on the same server may have loaded this study already)
+    first = dash.text("#vehicle-label")
     dash.go("validation")
     page.select_option("#study-select", STUDY)
     page.click("#study-load")
     page.wait_for_function("n => document.querySelector('#val-msg').textContent.includes('Loaded study') && "
-                           "document.querySelector('#vehicle-label').textContent.includes('(2)')", arg=None)
-    assert "(2)" in dash.text("#val-msg")
+                           "/ \\(\\d+\\)/.test(document.querySelector('#vehicle-label').textContent) && "
+                           "document.querySelector('#vehicle-label').textContent !== n", arg=first)
+    k = re.search(r" \((\d+)\)", dash.text("#val-msg"))
+    assert k and int(k.group(1)) >= 2, dash.text("#val-msg")

@@ -5,7 +5,7 @@ prefixed-name round trips."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, reject, settings, strategies as st
+from hypothesis import assume, given, reject, settings, strategies as st
 from numpy.testing import assert_allclose
 
 from ttw_core.effects import EFFECTS, effect_from_dict, fit_parameters, get_effect, with_parameter_values
@@ -74,6 +74,7 @@ def test_effect_order_does_not_matter(effects, perm, v):
     perm.shuffle(shuffled)
     a = build(P29, effects)
     b = build(P29, shuffled)
+    assume(v > 1.01 * max(a.min_speed_mps(), b.min_speed_mps()))   # the quasi-static lag form's range
     assert a.state_names == b.state_names
     Aa, Ba = a.state_matrices([v])
     Ab, Bb = b.state_matrices([v])
