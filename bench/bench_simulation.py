@@ -75,7 +75,7 @@ def main() -> None:
     A, B = model.state_matrices([SPEED_MPS])
     names, _, Cy = model.output_matrix(SPEED_MPS)
     system = (A[0], B[0], Cy, np.zeros((len(names), 1)))
-    u, t = ref.steer_torque_nm, ref.time_s
+    u, t = ref.steer_torque_Nm, ref.time_s
     for hold, interp in (("foh", True), ("zoh", False)):
         ours = median_time(lambda: simulate(model, SPEED_MPS, pulse, hold=hold, **kw), args.repeat)
         theirs = median_time(lambda: scipy.signal.lsim(system, u, t, interp=interp), max(3, args.repeat // 10))
@@ -139,7 +139,7 @@ def multibody(repeat: int, accuracy: bool) -> None:
     counted = dataclasses.replace(sysn, rhs=lambda t, xx, ww: (calls.__setitem__(0, calls[0] + 1), sysn.rhs(t, xx, ww))[1])
     plain = dataclasses.replace(counted, linear_split=None)
     ref = simulate(model, SPEED_MPS, pulse, **kw)
-    t, u = ref.time_s, ref.steer_torque_nm
+    t, u = ref.time_s, ref.steer_torque_Nm
     args = dict(hold="foh", input_index=0, roll_index=sysn.state_names.index("phi"), roll_fn=None, roll_limit_rad=1.0)
     runs = {}
     for label, system, rtol in ((f"split, rtol {SPLIT_RTOL:g} (default)", counted, None),

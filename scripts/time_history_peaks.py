@@ -9,7 +9,7 @@ from ttw_core.params.presets import get_preset
 from ttw_core.simulation import HalfSinePulse, simulate
 preset = get_preset("ttw_ct29"); model = build_model(preset.model, preset.params)
 for peak in (20.0, 200.0):
-    hit = HalfSinePulse(peak_nm=peak, duration_s=0.05)
+    hit = HalfSinePulse(peak_Nm=peak, duration_s=0.05)
     runs = {m: simulate(model, 65/3.6, hit, duration_s=3.0, pre_trigger_s=0.2, method=m) for m in ("linear","nonlinear")}
     for m, r in runs.items():
         t = r.time_s; d = np.degrees(r.outputs["steer_angle"]); l = np.degrees(r.outputs["tilt_lever_angle"])

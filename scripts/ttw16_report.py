@@ -185,7 +185,7 @@ def bench():
     print(f"- eigen sweep 5-120 km/h at 1 km/h ({v.size} speeds, {A.shape[1]} states): floor (state matrices + "
           f"one batched `numpy.linalg.eig`) {1e3 * best_floor:.1f} ms; with tracking and labels "
           f"(`track_modes`) {1e3 * best_full:.1f} ms = {best_full / best_floor:.2f}x the floor")
-    hit = HalfSinePulse(peak_nm=20.0, duration_s=0.05)
+    hit = HalfSinePulse(peak_Nm=20.0, duration_s=0.05)
     t0 = time.perf_counter()
     res = simulate(m, 65 / 3.6, hit, duration_s=10.0, method="nonlinear")
     wall = time.perf_counter() - t0

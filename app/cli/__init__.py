@@ -8,7 +8,7 @@ Examples::
     ttw root-locus --preset ttw_ct29 --set castor_trail_m=0.046 --speeds 20,40,60 --format csv -o ct46.csv
     ttw decay-rate --preset meijaard2007_benchmark --speeds 1:40:1 --format json
     ttw mode-shapes --speed 60                      # the default vehicle, ttw_ct29
-    ttw simulate --speed 65 --peak-nm 20 --pulse-s 0.05 --duration 3 --format csv
+    ttw simulate --speed 65 --peak-Nm 20 --pulse-s 0.05 --duration 3 --format csv
     ttw fit run3.csv --speed 77 --n-modes 2
     ttw db upgrade
 

@@ -29,6 +29,17 @@ def cmd_db(args) -> None:
     run(args)
 
 
+class _Renamed(argparse.Action):
+    """An option that was renamed, refused with its new name (``--peak-nm`` read as nanometres)."""
+
+    def __init__(self, option_strings, dest, *, new: str, **kwargs):
+        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
+        self.new = new
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.error(f"{option_string} was renamed to {self.new}")
+
+
 def _vehicle_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", help=f"preset name (ttw presets); default {DEFAULT_PRESET} (Amati 2011 Table 4) "
                                     "when neither --preset nor --model is given")
@@ -92,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
     _vehicle_args(p)
     p.add_argument("--speed", type=float, required=True, help="km/h")
     p.add_argument("--pulse", choices=["half_sine", "rectangular"], default="half_sine")
-    p.add_argument("--peak-nm", type=float, default=20.0, help="pulse peak [N m] (default 20)")
+    p.add_argument("--peak-Nm", type=float, default=20.0, help="pulse peak [N m] (default 20)")
+    p.add_argument("--peak-nm", action=_Renamed, new="--peak-Nm", dest="renamed_peak")
     p.add_argument("--pulse-s", type=float, default=0.05, help="pulse length [s] (default 0.05)")
     p.add_argument("--start-s", type=float, default=0.0, help="pulse start after the trigger [s]")
     p.add_argument("--duration", type=float, default=3.0, help="s after the trigger (default 3)")

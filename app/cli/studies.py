@@ -156,12 +156,12 @@ def column_name(name: str, unit: str) -> tuple[str, float]:
 
     >>> column_name("steer_angle", "rad")
     ('steer_angle_deg', 57.29577951308232)
-    >>> column_name("steer_torque_nm", "N m")
+    >>> column_name("steer_torque_Nm", "N m")
     ('steer_torque_Nm', 1.0)
     """
     if name == "time_s":
         return name, 1.0
-    if name == "steer_torque_nm":
+    if name == "steer_torque_Nm":
         return "steer_torque_Nm", 1.0
     suffix = {"rad": ("deg", math.degrees(1.0)), "rad/s": ("deg_per_s", math.degrees(1.0)), "m": ("m", 1.0),
               "m/s": ("mps", 1.0), "N m": ("Nm", 1.0)}.get(unit, (unit.replace(" ", "").replace("/", "_per_"), 1.0))
@@ -207,8 +207,8 @@ def shown_rows(time_s: np.ndarray, torque: np.ndarray, channels: dict[str, np.nd
 
 def _torque(args):
     if args.pulse == "half_sine":
-        return HalfSinePulse(args.peak_nm, args.pulse_s, args.start_s)
-    return RectangularPulse(args.peak_nm, args.pulse_s, args.start_s)
+        return HalfSinePulse(args.peak_Nm, args.pulse_s, args.start_s)
+    return RectangularPulse(args.peak_Nm, args.pulse_s, args.start_s)
 
 
 def cmd_simulate(args) -> None:
@@ -225,7 +225,7 @@ def cmd_simulate(args) -> None:
         raise CliError(f"--speed: {exc}") from None
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    series = {"time_s": res.time_s, "steer_torque_nm": res.steer_torque_nm, **res.outputs,
+    series = {"time_s": res.time_s, "steer_torque_Nm": res.steer_torque_Nm, **res.outputs,
               **(res.states if args.states else {})}
     if args.format == "json":
         return emit_json({"vehicle": vehicle.label, "model": vehicle.model_name, "speed_kmh": args.speed,

@@ -4,13 +4,23 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Generic, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ttw_core.params.base import refuse_renamed
 
 
 class RequestModel(BaseModel):
-    """Base of every request body: unknown keys rejected, NaN/inf rejected."""
+    """Base of every request body: unknown keys rejected, NaN/inf rejected, and a name that was
+    renamed (``peak_nm``, now ``peak_Nm``: ``ttw_core.params.base.RENAMED``) refused at that name
+    with what it is called now."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _refuse_renamed(cls, data: Any) -> Any:
+        refuse_renamed(cls, data)
+        return data
 
 
 class ResponseModel(BaseModel):

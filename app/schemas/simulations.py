@@ -18,7 +18,7 @@ class HalfSineTorque(RequestModel):
     """``peak sin(pi (t - start) / duration)`` on ``[start, start + duration]``."""
 
     type: Literal["half_sine"]
-    peak_nm: Annotated[float, Field(ge=-1e4, le=1e4, description="Peak steering torque [N m], positive steers left")]
+    peak_Nm: Annotated[float, Field(ge=-1e4, le=1e4, description="Peak steering torque [N m], positive steers left")]
     duration_s: Annotated[float, Field(gt=0, le=60, description="Pulse length [s]")]
     start_s: Seconds = Field(0.0, description="Start on the record's time axis [s] (0 = trigger)")
 
@@ -27,7 +27,7 @@ class RectangularTorque(RequestModel):
     """``peak`` on ``[start, start + duration)``."""
 
     type: Literal["rectangular"]
-    peak_nm: Annotated[float, Field(ge=-1e4, le=1e4)]
+    peak_Nm: Annotated[float, Field(ge=-1e4, le=1e4)]
     duration_s: Annotated[float, Field(gt=0, le=60)]
     start_s: Seconds = 0.0
 
@@ -38,12 +38,12 @@ class SampledTorqueIn(RequestModel):
     type: Literal["sampled"]
     time_s: list[Annotated[float, Field(ge=-600, le=600)]] = Field(min_length=2, max_length=MAX_TORQUE_SAMPLES,
                                                                    description="Strictly increasing [s]")
-    torque_nm: list[Annotated[float, Field(ge=-1e4, le=1e4)]] = Field(min_length=2, max_length=MAX_TORQUE_SAMPLES)
+    torque_Nm: list[Annotated[float, Field(ge=-1e4, le=1e4)]] = Field(min_length=2, max_length=MAX_TORQUE_SAMPLES)
 
     @model_validator(mode="after")
     def _same_length(self):
-        if len(self.time_s) != len(self.torque_nm):
-            raise ValueError(f"torque_nm has {len(self.torque_nm)} values, time_s has {len(self.time_s)}")
+        if len(self.time_s) != len(self.torque_Nm):
+            raise ValueError(f"torque_Nm has {len(self.torque_Nm)} values, time_s has {len(self.time_s)}")
         return self
 
 
@@ -53,7 +53,7 @@ TorqueIn = Annotated[Union[HalfSineTorque, RectangularTorque, SampledTorqueIn], 
 class SteerImpulseRequest(VehicleSpec):
     speed_kmh: SpeedKmh
     torque: TorqueIn | None = Field(
-        default_factory=lambda: HalfSineTorque(type="half_sine", peak_nm=20.0, duration_s=0.05),
+        default_factory=lambda: HalfSineTorque(type="half_sine", peak_Nm=20.0, duration_s=0.05),
         description="Steering torque; null for a free response from initial_state")
     duration_s: Annotated[float, Field(gt=0, le=600, description="Record length after the trigger [s]")] = 3.0
     sample_rate_hz: Annotated[float, Field(gt=0, le=100_000, description="Sample rate [Hz] (1 kHz in Sect. 4)")] = 1000.0
@@ -67,7 +67,7 @@ class SteerImpulseRequest(VehicleSpec):
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"preset": "ttw_ct29", "speed_kmh": 65,
-         "torque": {"type": "half_sine", "peak_nm": 20, "duration_s": 0.05, "start_s": 0},
+         "torque": {"type": "half_sine", "peak_Nm": 20, "duration_s": 0.05, "start_s": 0},
          "duration_s": 3.0, "pre_trigger_s": 0.2, "method": "linear"}]})
 
 
@@ -80,7 +80,7 @@ class SimulationOut(BaseModel):
     pre_trigger_s: float
     n_samples: int = Field(ge=0)
     time_s: list[float]
-    steer_torque_nm: list[float]
+    steer_torque_Nm: list[float]
     outputs: dict[str, list[float]] = Field(description="steer_angle, roll_angle [rad], and where defined tilt_lever_angle, yaw_rate, lateral_velocity")
     states: dict[str, list[float]] | None = Field(description="Every state (when include_states)")
     units: dict[str, str]
@@ -92,7 +92,7 @@ class SimulationOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "model": "sharp71_equivalent", "method": "linear", "hold": "foh", "speed_kmh": 65.0,
         "sample_rate_hz": 1000.0, "pre_trigger_s": 0.0, "n_samples": 3, "time_s": [0.0, 0.001, 0.002],
-        "steer_torque_nm": [0.0, 1.25, 2.49], "outputs": {"steer_angle": [0.0, 1e-6, 4e-6],
+        "steer_torque_Nm": [0.0, 1.25, 2.49], "outputs": {"steer_angle": [0.0, 1e-6, 4e-6],
                                                          "roll_angle": [0.0, 0.0, 1e-8]},
         "states": None, "units": {"time_s": "s", "steer_angle": "rad"}, "terminated": False,
         "termination_reason": None, "termination_time_s": None, "cached": False}]})

@@ -49,10 +49,10 @@ def _torque(spec: dict | None):
         return None
     kind = spec["type"]
     if kind == "half_sine":
-        return simulation.HalfSinePulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
+        return simulation.HalfSinePulse(spec["peak_Nm"], spec["duration_s"], spec.get("start_s", 0.0))
     if kind == "rectangular":
-        return simulation.RectangularPulse(spec["peak_nm"], spec["duration_s"], spec.get("start_s", 0.0))
-    return simulation.SampledTorque(np.asarray(spec["time_s"], float), np.asarray(spec["torque_nm"], float))
+        return simulation.RectangularPulse(spec["peak_Nm"], spec["duration_s"], spec.get("start_s", 0.0))
+    return simulation.SampledTorque(np.asarray(spec["time_s"], float), np.asarray(spec["torque_Nm"], float))
 
 
 def _series(a) -> list[float]:
@@ -83,18 +83,18 @@ def compute_steer_impulse(task: Task, ctx: TaskContext) -> SimulationOut:
         raise InvalidRequest.at(["body", "parameters"], f"the model cannot be simulated with these parameters: {exc}",
                                 "model_error") from None
     ctx.progress(0.9)
-    arrays = [res.time_s, res.steer_torque_nm, *res.outputs.values()]
+    arrays = [res.time_s, res.steer_torque_Nm, *res.outputs.values()]
     if inp["include_states"]:
         arrays += list(res.states.values())
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise InvalidRequest.at(["body", "parameters"], "the simulation gives non-finite values with these parameters")
     units = dict(res.units)
     if not inp["include_states"]:
-        units = {k: v for k, v in units.items() if k in res.outputs or k in ("time_s", "steer_torque_nm")}
+        units = {k: v for k, v in units.items() if k in res.outputs or k in ("time_s", "steer_torque_Nm")}
     return SimulationOut(
         model=task.model, method=res.method, hold=res.hold, speed_kmh=float(inp["speed_kmh"]),
         sample_rate_hz=float(res.sample_rate_hz), pre_trigger_s=float(res.pre_trigger_s), n_samples=res.n_samples,
-        time_s=_series(res.time_s), steer_torque_nm=_series(res.steer_torque_nm),
+        time_s=_series(res.time_s), steer_torque_Nm=_series(res.steer_torque_Nm),
         outputs={k: _series(v) for k, v in res.outputs.items()},
         states={k: _series(v) for k, v in res.states.items()} if inp["include_states"] else None,
         units=units, terminated=bool(res.terminated), termination_reason=res.termination_reason,

@@ -55,6 +55,14 @@ def test_mode_shapes_and_simulate(capsys):
     assert lines[0].startswith("time_s,steer_torque_Nm,steer_angle_deg,") and len(lines) == 502
 
 
+def test_simulate_takes_the_peak_in_Nm_and_refuses_the_old_option(capsys):
+    assert main(["simulate", "--speed", "65", "--duration", "0.2", "--peak-Nm", "10", "--format", "json"]) == 0
+    assert max(json.loads(capsys.readouterr().out)["series"]["steer_torque_Nm"]) == pytest.approx(10.0, rel=1e-3)
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--speed", "65", "--peak-nm", "10"])
+    assert info.value.code == 2 and "--peak-nm was renamed to --peak-Nm" in capsys.readouterr().err
+
+
 def _core_run(speed_kmh=65.0, duration_s=3.0):
     from ttw_core.models import build_model
     from ttw_core.params.presets import get_preset
@@ -196,7 +204,7 @@ def test_db_upgrade(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("TTW_DATA_DIR", str(tmp_path / "d"))
     assert main(["db", "upgrade"]) == 0
     out = capsys.readouterr().out
-    assert "revision 0003 (head 0003)" in out
+    assert "revision 0004 (head 0004)" in out
     assert (tmp_path / "d" / "ttw.sqlite3").exists()
 
 

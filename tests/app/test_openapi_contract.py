@@ -10,6 +10,8 @@ exercised rather than refused; the caps are lowered so generated sweeps and simu
 
 from __future__ import annotations
 
+import re
+
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
@@ -127,16 +129,48 @@ def _property_names(spec):
 
 
 def test_names_carry_units_one_way(spec):
-    """Speeds in km/h at the edge, one spelling of castor, torques in _nm, a version is `version`."""
+    """Speeds in km/h at the edge, a version is `version` (newtons and castor: the test below)."""
     for where, prop, schema in _property_names(spec):
         low = prop.lower()
-        assert "caster" not in low, (where, prop)
         assert not low.endswith(("_mps", "_m_per_s")), (where, prop, "speeds are km/h at the edge")
         if "speed" in low and _numeric(schema):
             assert "kmh" in low, (where, prop, "a speed without km/h in its name")
-        if prop.endswith(("_Nm", "_NM")):
-            raise AssertionError((where, prop, "torques are _nm in the HTTP schemas"))
         assert prop != "number", (where, prop, "a version is `version`")
+
+
+#: A newton written with a lower-case n: ``_nm`` reads as nanometres; ``_nms_per_rad``, ``_n_per_m``
+#: and a final ``_n`` likewise. Unit suffixes are lower-case except the newton (README "API conventions").
+LOWER_CASE_NEWTON = re.compile(r"_(?:n|nm|nms)(?:_per_|$)")
+
+
+def _all_property_names(schema):
+    """Every key of every ``properties`` mapping in a JSON schema (nested objects, $defs, unions)."""
+    if isinstance(schema, dict):
+        for key, sub in schema.items():
+            if key == "properties" and isinstance(sub, dict):
+                yield from sub
+            yield from _all_property_names(sub)
+    elif isinstance(schema, list):
+        for sub in schema:
+            yield from _all_property_names(sub)
+
+
+def test_no_name_writes_the_newton_lower_case_or_caster(spec, client):
+    """Every name a client reads or writes: the OpenAPI document's properties and query/path parameters,
+    each model's parameter set (``parameter_schema``, which the ``parameters`` objects take) and each
+    effect's parameters. ``_Nm`` for newton metres, never ``_nm``; castor, never caster."""
+    names = {(f"{m} {p}", n) for p, m, op in _operations(spec) for n in (q["name"] for q in op.get("parameters", []))}
+    names |= {("openapi", n) for n in _all_property_names(spec)}
+    for model in client.get(f"{API}/models", params={"limit": 100}).json()["items"]:
+        names |= {(f"model {model['name']}", n) for n in _all_property_names(model["parameter_schema"])}
+    for effect in client.get(f"{API}/effects", params={"limit": 100}).json()["items"]:
+        names |= {(f"effect {effect['name']}", p["name"]) for p in effect["parameters"]}
+    bad = sorted((where, n) for where, n in names if LOWER_CASE_NEWTON.search(n) or "caster" in n.lower())
+    assert not bad, bad
+    seen = {n for _, n in names}
+    # The walk reaches the renamed names (so it cannot pass by finding nothing).
+    assert {"peak_Nm", "torque_Nm", "steer_torque_Nm", "castor_angle_rad", "friction_torque_Nm",
+            "steer_damping_Nms_per_rad"} <= seen, sorted(seen)
 
 
 def test_every_operation_documents_its_errors(spec):

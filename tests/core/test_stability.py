@@ -58,7 +58,7 @@ def test_whipple_tracked_modes_reproduce_table_2():
             continue
         assert sweep.mode("weave").eigenvalues[k] == pytest.approx(ref.TABLE2_WEAVE[v], abs=1e-10)
         assert sweep.mode("capsize").eigenvalues[k].real == pytest.approx(ref.TABLE2_CAPSIZE[v], abs=1e-10)
-        assert sweep.mode("castor").eigenvalues[k].real == pytest.approx(ref.TABLE2_CASTER[v], abs=1e-10)
+        assert sweep.mode("castor").eigenvalues[k].real == pytest.approx(ref.TABLE2_CASTOR[v], abs=1e-10)
 
 
 def test_whipple_low_speed_weave_split_stays_one_mode():

@@ -156,7 +156,7 @@ def _check_rear_body(p: EquivalentMotorcycleParameters, vals: dict[str, float]) 
     if m2 <= 0:
         raise ValueError(f"rider_lean.mass_kg = {m_r:.6g} kg leaves no mass in the rear body "
                          f"(total {p.total_mass_kg} kg - front {p.front_mass_kg} kg)")
-    eta = p.caster_angle_rad
+    eta = p.castor_angle_rad
     x1 = np.array([math.cos(eta), 0.0, math.sin(eta)])
     s = np.array([-math.sin(eta), 0.0, math.cos(eta)])
     ey = np.array([0.0, 1.0, 0.0])
@@ -191,7 +191,7 @@ def generator_values(p: EquivalentMotorcycleParameters, structural: list[Structu
         "m": p.total_mass_kg, "m1": p.front_mass_kg, "Jx": Ic[0, 0], "Jy": Ic[1, 1], "Jz": Ic[2, 2],
         "Jxz": Ic[0, 2], "J1x": p.front_Jx_kgm2, "J1y": p.front_Jy_kgm2, "J1z": p.front_Jz_kgm2,
         "J1xz": p.front_Jxz_kgm2, "a": p.a_m, "b": p.b_m, "c1": p.c1_m, "e": p.e_m, "e1": p.e1_m,
-        "eta": p.caster_angle_rad, "h": p.h_m, "h1": p.h1_m, "g": p.gravity_mps2, "Fz1": p.Fz1_N,
+        "eta": p.castor_angle_rad, "h": p.h_m, "h1": p.h1_m, "g": p.gravity_mps2, "Fz1": p.Fz1_N,
         "Fz2": p.Fz2_N, "rt": p.crown_radius_m, "Jp1": p.Jp1_kgm2, "Jp2": p.Jp2_kgm2, "R01": p.R01_m,
         "R02": p.R02_m, "c_delta": p.steer_damping_Nms_per_rad,
     })

@@ -62,7 +62,7 @@ def build_parts(p: EquivalentMotorcycleParameters) -> Sharp71Parts:
     J1z, J1xz = p.front_Jz_kgm2, p.front_Jxz_kgm2
     a, b, c1, e, h, h1 = p.a_m, p.b_m, p.c1_m, p.e_m, p.h_m, p.h1_m
     e1 = p.e1_m  # trail normal to the steering axis ('CT, x1 direction')
-    eta = p.caster_angle_rad
+    eta = p.castor_angle_rad
     se, ce = math.sin(eta), math.cos(eta)
     g = p.gravity_mps2
     Fz1, Fz2 = p.Fz1_N, p.Fz2_N

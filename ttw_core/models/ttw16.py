@@ -65,7 +65,7 @@ def generated_parameters(p: TTW16Parameters) -> dict[str, float]:
         g=p.gravity_mps2, m_r=lay["m_r"], x_r=lay["x_r"], z_r=lay["z_r"], Irxx=lay["Irxx"], Iryy=lay["Iryy"],
         Irzz=lay["Irzz"], Irxz=lay["Irxz"], x_j=p.elastic_axis_ahead_of_cg_m, z_j=p.elastic_axis_height_m,
         x_f=a + p.front_body_cg_ahead_of_axle_m, z_f=p.front_body_cg_height_m, m_f=p.front_body_mass_kg,
-        Ifxx=fx, Ifyy=fy, Ifzz=fz, Ifxz=0.0, eta=p.caster_angle_rad, lam=p.kingpin_angle_rad,
+        Ifxx=fx, Ifyy=fy, Ifzz=fz, Ifxz=0.0, eta=p.castor_angle_rad, lam=p.kingpin_angle_rad,
         rho_link=p.steering_ratio, x_c=a - p.steering_line_behind_axle_m, z_c=p.steering_line_height_m,
         m_c=p.steering_line_mass_kg, Jc_t=0.0, J_col=p.steering_line_inertia_kgm2, x_l=a,
         z_l=p.tilt_lever_height_m, m_l=1.0, J_l=p.tilt_lever_inertia_kgm2, Jl_t=0.0, x_a=a,

@@ -12,7 +12,55 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+#: Names that changed: old -> new. One spelling of castor (not caster); the newton keeps its
+#: capital N (``_Nm``, never ``_nm``, which reads as nanometres). A set or a request given an old
+#: name is refused at that name with what it is called now (:func:`refuse_renamed`).
+RENAMED: dict[str, str] = {
+    "caster_angle_rad": "castor_angle_rad",
+    "peak_nm": "peak_Nm",
+    "peak_nm_se": "peak_Nm_se",
+    "torque_nm": "torque_Nm",
+    "steer_torque_nm": "steer_torque_Nm",
+}
+
+
+def renamed_hint(name: str) -> str:
+    """``" (renamed to castor_angle_rad)"`` when the last part of a (dotted) name is an old name, else "".
+
+    >>> renamed_hint("caster_angle_rad"), renamed_hint("castor_trail_m")
+    (' (renamed to castor_angle_rad)', '')
+    """
+    head, _, leaf = str(name).rpartition(".")
+    new = RENAMED.get(leaf)
+    return "" if new is None else f" (renamed to {head + '.' if head else ''}{new})"
+
+
+def refuse_renamed(model: type[BaseModel], data: Any) -> None:
+    """Raise a ``pydantic.ValidationError`` with one ``renamed`` item at each old key of ``data``
+    whose new name is a field of ``model`` (:data:`RENAMED`). Called from a ``mode="before"``
+    validator, so the items sit at the old keys' locations (``["body", "parameters",
+    "caster_angle_rad"]`` in a request), instead of pydantic's "extra inputs are not permitted"
+    there plus "field required" at the new name.
+
+    >>> from pydantic import BaseModel
+    >>> class Pulse(BaseModel):
+    ...     peak_Nm: float
+    >>> try:
+    ...     refuse_renamed(Pulse, {"peak_nm": 20.0})
+    ... except ValidationError as exc:
+    ...     [(e["loc"], e["msg"], e["type"]) for e in exc.errors()]
+    [(('peak_nm',), 'renamed to peak_Nm', 'renamed')]
+    """
+    if not isinstance(data, dict):
+        return
+    items = [InitErrorDetails(type=PydanticCustomError("renamed", "renamed to {new}", {"new": new}),
+                              loc=(old,), input=data[old])
+             for old, new in RENAMED.items() if old in data and new in model.model_fields]
+    if items:
+        raise ValidationError.from_exception_data(model.__name__, items)
 
 
 def param(default: Any, *, unit: str, description: str, symbol: str | None = None,
@@ -59,6 +107,12 @@ class ParameterSet(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False,
                               validate_default=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _refuse_renamed(cls, data: Any) -> Any:
+        refuse_renamed(cls, data)
+        return data
 
     def plausibility(self) -> tuple[PlausibilityWarning, ...]:
         """Warnings for a possible but unusual set (radii of gyration, proportions).
@@ -125,7 +179,7 @@ class VehicleParameters(ParameterSet):
             leaf = parts[-1]
             value = getattr(owner, leaf, None) if leaf in type(owner).model_fields else None
             if leaf == "uncertainty" or isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"uncertainty[{key!r}]: no numeric parameter of that name")
+                raise ValueError(f"uncertainty[{key!r}]: no numeric parameter of that name{renamed_hint(key)}")
         return self
 
 

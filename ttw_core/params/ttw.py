@@ -91,7 +91,7 @@ class EquivalentMotorcycleParameters(VehicleParameters):
 
     ``castor_trail_m`` is the **ground** trail of Table 1 (15, 29, 46 mm); the
     equations use the trail normal to the steering axis,
-    ``e1 = castor_trail_m * cos(caster_angle_rad)``, which reproduces Table 4's
+    ``e1 = castor_trail_m * cos(castor_angle_rad)``, which reproduces Table 4's
     e1 = 0.0287 m from 29 mm and eta = 0.1442 rad (see :attr:`e1_m`).
     Tyre coefficients are given per unit vertical load, as in Table 4, and are
     scaled by the axle loads ``Fz1_N`` / ``Fz2_N``.
@@ -125,7 +125,7 @@ class EquivalentMotorcycleParameters(VehicleParameters):
     c2_m: float = param(0.133, unit="m", symbol="c2", source=T4, description="Distance G - G2 (rear body centre of mass) in x", ge=0, le=10.0)
     e_m: float = param(0.0115, unit="m", symbol="e", source=T4, description="Distance of G1 ahead of the steering axis (normal to it)", le=10.0)
     castor_trail_m: float = param(0.029, unit="m", symbol="CT", source=T1 + " (15, 29, 46 mm)", description="Castor (ground) trail", gt=-0.2, lt=0.5)
-    caster_angle_rad: float = param(0.1442, unit="rad", symbol="eta", source=T4, description="Caster angle of the equivalent steering axis from the vertical (the text of Sect. 2 says about 22 deg; Table 4 gives 0.1442 rad = 8.26 deg)", ge=0, lt=math.pi / 2)
+    castor_angle_rad: float = param(0.1442, unit="rad", symbol="eta", source=T4, description="Castor angle of the equivalent steering axis from the vertical (the text of Sect. 2 says about 22 deg; Table 4 gives 0.1442 rad = 8.26 deg)", ge=0, lt=math.pi / 2)
     h_m: float = param(0.587, unit="m", symbol="h", source=T4, description="Height of G", gt=0, le=10.0)
     h1_m: float = param(0.378, unit="m", symbol="h1", source=T4, description="Height of G1", gt=0, le=10.0)
     steer_damping_Nms_per_rad: float = param(17.0, unit="N m s/rad", symbol="c_delta", source=T4 + " (identified on track, Sect. 4)", description="Damping coefficient of the steering line", ge=0, le=1e5)
@@ -176,7 +176,7 @@ class EquivalentMotorcycleParameters(VehicleParameters):
     @property
     def e1_m(self) -> float:
         """Trail normal to the steering axis (Table 4's e1, 'CT, x1 direction') [m]."""
-        return self.castor_trail_m * math.cos(self.caster_angle_rad)
+        return self.castor_trail_m * math.cos(self.castor_angle_rad)
 
     @model_validator(mode="after")
     def _physical(self):

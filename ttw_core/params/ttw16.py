@@ -77,7 +77,7 @@ class TTW16Parameters(VehicleParameters):
     tyre_shape: TyreShape = TyreShape()
     # -- front suspension and steering (Sect. 2, Table 1) --------------------------------------------
     castor_trail_m: float = param(0.029, unit="m", symbol="CT", source=T1 + " (15, 29, 46 mm)", description="Castor (ground) trail of the front wheels", gt=-0.2, lt=0.3)
-    caster_angle_rad: float = param(0.1442, unit="rad", symbol="eta", source=T4 + " (the same reading as the equivalent model; Sect. 2's text says about 22 deg, see README)", description="Castor angle of the king pins and steering column", ge=0, lt=0.8)
+    castor_angle_rad: float = param(0.1442, unit="rad", symbol="eta", source=T4 + " (the same reading as the equivalent model; Sect. 2's text says about 22 deg, see README)", description="Castor angle of the king pins and steering column", ge=0, lt=0.8)
     kingpin_angle_rad: float = param(math.radians(22.3), unit="rad", source=S2 + " (22.3 deg)", description="King-pin (lateral) inclination", ge=0, lt=0.8)
     kingpin_offset_m: float = param(0.0221, unit="m", source=S2 + " (22.1 mm)", description="King-pin ground offset inside the contact point", ge=-0.2, le=0.2)
     steering_ratio: float = param(1.0, unit="1", source=S2 + " (lever 1_1 and beams 1_4 of about equal length: 'near to one')", description="Wheel steer angle per handlebar angle (linkage ratio, Ackermann neglected)", gt=0.2, le=5)
@@ -183,7 +183,7 @@ class TTW16Parameters(VehicleParameters):
         Ixz -= -m_r * dx * dz
         # the steering line's own inertia about its (castor-tilted) axis is in the totals as well
         J = self.steering_line_inertia_kgm2
-        eta = self.caster_angle_rad
+        eta = self.castor_angle_rad
         s = np.array([-math.sin(eta), 0.0, math.cos(eta)])
         Jc = J * np.outer(s, s)
         Ixx -= Jc[0, 0]; Iyy -= 0.0; Izz -= Jc[2, 2]; Ixz -= Jc[0, 2]

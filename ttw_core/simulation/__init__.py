@@ -128,11 +128,11 @@ def simulate(model: Model, speed_mps: float, torque: Any = None, *, duration_s: 
     else:
         run = _run_nonlinear(model, speed, time_s, u, initial_state, hold, limit, *tolerances)
     names, state_units, X, outputs, units, k_end, stop_time, reason = run
-    units = {"time_s": "s", "steer_torque_nm": "N m", **units, **dict(zip(names, state_units))}
+    units = {"time_s": "s", "steer_torque_Nm": "N m", **units, **dict(zip(names, state_units))}
     return SimulationResult(
         model_name=model.name, effects=tuple(e.name for e in model.effects), method=method, hold=hold,
         speed_mps=speed, sample_rate_hz=float(sample_rate_hz), pre_trigger_s=abs(float(time_s[0])),
-        time_s=time_s[:k_end], steer_torque_nm=u[:k_end], outputs=outputs,
+        time_s=time_s[:k_end], steer_torque_Nm=u[:k_end], outputs=outputs,
         states={name: X[i, :k_end] for i, name in enumerate(names)}, units=units,
         terminated=reason is not None, termination_reason=reason, termination_time_s=stop_time)
 

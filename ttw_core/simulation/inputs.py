@@ -45,7 +45,7 @@ def _finite(cls: str, field: str, value: Any) -> float:
 
 
 def _pulse_fields(self, cls: str) -> None:
-    object.__setattr__(self, "peak_nm", _finite(cls, "peak_nm", self.peak_nm))
+    object.__setattr__(self, "peak_Nm", _finite(cls, "peak_Nm", self.peak_Nm))
     object.__setattr__(self, "duration_s", _finite(cls, "duration_s", self.duration_s))
     object.__setattr__(self, "start_s", _finite(cls, "start_s", self.start_s))
     if self.duration_s <= 0:
@@ -59,7 +59,7 @@ class HalfSinePulse:
 
     Parameters
     ----------
-    peak_nm : peak steering torque [N m] (sign: positive steers left).
+    peak_Nm : peak steering torque [N m] (sign: positive steers left).
     duration_s : pulse length [s], > 0.
     start_s : start time on the simulation's time axis [s] (0 = trigger).
 
@@ -69,7 +69,7 @@ class HalfSinePulse:
     [0.0, 20.0, 0.0, 0.0]
     """
 
-    peak_nm: float
+    peak_Nm: float
     duration_s: float
     start_s: float = 0.0
 
@@ -85,7 +85,7 @@ class HalfSinePulse:
         tau = np.asarray(t_s, dtype=float) - self.start_s
         # open interval: exactly zero at both ends (sin(pi) would leave 1e-16 * peak)
         inside = (tau > EDGE_TOLERANCE_S) & (tau < self.duration_s - EDGE_TOLERANCE_S)
-        return np.where(inside, self.peak_nm * np.sin(np.pi * np.clip(tau / self.duration_s, 0.0, 1.0)), 0.0)
+        return np.where(inside, self.peak_Nm * np.sin(np.pi * np.clip(tau / self.duration_s, 0.0, 1.0)), 0.0)
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ class RectangularPulse:
 
     Parameters
     ----------
-    peak_nm : torque during the pulse [N m].
+    peak_Nm : torque during the pulse [N m].
     duration_s : pulse length [s], > 0.
     start_s : start time on the simulation's time axis [s].
 
@@ -108,7 +108,7 @@ class RectangularPulse:
     [0.0, 5.0, 5.0, 0.0]
     """
 
-    peak_nm: float
+    peak_Nm: float
     duration_s: float
     start_s: float = 0.0
 
@@ -123,7 +123,7 @@ class RectangularPulse:
         """Torque [N m] at times ``t_s`` [s] (any shape)."""
         t = np.asarray(t_s, dtype=float)
         inside = (t >= self.start_s - EDGE_TOLERANCE_S) & (t < self.end_s - EDGE_TOLERANCE_S)
-        return np.where(inside, self.peak_nm, 0.0)
+        return np.where(inside, self.peak_Nm, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,7 +134,7 @@ class SampledTorque:
     Parameters
     ----------
     time_s : (k,) strictly increasing sample times on the simulation's time axis [s], k >= 2.
-    torque_nm : (k,) torque at those times [N m].
+    torque_Nm : (k,) torque at those times [N m].
 
     The arrays are copied and made read-only. A series sampled on the simulation
     grid itself may also be passed to ``simulate`` as a plain array.
@@ -146,15 +146,15 @@ class SampledTorque:
     """
 
     time_s: np.ndarray
-    torque_nm: np.ndarray
+    torque_Nm: np.ndarray
 
     def __post_init__(self) -> None:
         t = _series("time_s", self.time_s)
-        u = _series("torque_nm", self.torque_nm)
+        u = _series("torque_Nm", self.torque_Nm)
         if t.size < 2:
             raise ValueError(f"SampledTorque.time_s: need at least 2 samples, got {t.size}")
         if u.size != t.size:
-            raise ValueError(f"SampledTorque.torque_nm: expected {t.size} values (one per time_s sample), got {u.size}")
+            raise ValueError(f"SampledTorque.torque_Nm: expected {t.size} values (one per time_s sample), got {u.size}")
         steps = np.diff(t)
         if np.any(steps <= 0):
             i = int(np.flatnonzero(steps <= 0)[0])
@@ -163,11 +163,11 @@ class SampledTorque:
         t.flags.writeable = False
         u.flags.writeable = False
         object.__setattr__(self, "time_s", t)
-        object.__setattr__(self, "torque_nm", u)
+        object.__setattr__(self, "torque_Nm", u)
 
     def torque(self, t_s: Any) -> np.ndarray:
         """Torque [N m] at times ``t_s`` [s] (any shape)."""
-        return np.interp(np.asarray(t_s, dtype=float), self.time_s, self.torque_nm, left=0.0, right=0.0)
+        return np.interp(np.asarray(t_s, dtype=float), self.time_s, self.torque_Nm, left=0.0, right=0.0)
 
 
 def _series(name: str, values: Any) -> np.ndarray:

@@ -41,13 +41,13 @@ class SimulationResult:
     method : ``'linear'`` or ``'nonlinear'``; ``hold`` ``'zoh'`` or ``'foh'``.
     speed_mps : forward speed [m/s]; ``sample_rate_hz`` [Hz]; ``pre_trigger_s`` [s].
     time_s : sample instants [s]; 0 is the trigger, the record starts at ``-pre_trigger_s``.
-    steer_torque_nm : applied steering torque at the sample instants [N m].
+    steer_torque_Nm : applied steering torque at the sample instants [N m].
     outputs : name -> array: ``steer_angle`` delta [rad], ``roll_angle`` phi [rad]
         and, where the model defines them, ``tilt_lever_angle`` phi_l [rad],
         ``yaw_rate`` [rad/s], ``lateral_velocity`` [m/s].
     states : name -> array, every model state (the nonlinear path's own state
         vector on that path; names are shared where the quantity is the same).
-    units : name -> unit for ``time_s``, ``steer_torque_nm``, every output and state
+    units : name -> unit for ``time_s``, ``steer_torque_Nm``, every output and state
         (an output and a state may share a name only if they are the same quantity).
     terminated : True when the run stopped before the end of the record.
     termination_reason : e.g. ``'capsized at t = 3.20 s (|roll| > 1.0 rad)'``; None otherwise.
@@ -62,7 +62,7 @@ class SimulationResult:
     sample_rate_hz: float
     pre_trigger_s: float
     time_s: np.ndarray
-    steer_torque_nm: np.ndarray
+    steer_torque_Nm: np.ndarray
     outputs: Mapping[str, np.ndarray]
     states: Mapping[str, np.ndarray]
     units: Mapping[str, str]
@@ -73,15 +73,15 @@ class SimulationResult:
     def __post_init__(self) -> None:
         k = np.shape(self.time_s)[0]
         object.__setattr__(self, "time_s", _frozen_array(self.time_s))
-        object.__setattr__(self, "steer_torque_nm", _frozen_array(self.steer_torque_nm))
+        object.__setattr__(self, "steer_torque_Nm", _frozen_array(self.steer_torque_Nm))
         for field in ("outputs", "states"):
             arrays = {str(name): _frozen_array(a) for name, a in dict(getattr(self, field)).items()}
             for name, a in arrays.items():
                 if a.shape != (k,):
                     raise ValueError(f"SimulationResult.{field}[{name!r}]: shape {a.shape}, expected ({k},)")
             object.__setattr__(self, field, MappingProxyType(arrays))
-        if self.steer_torque_nm.shape != (k,):
-            raise ValueError(f"SimulationResult.steer_torque_nm: shape {self.steer_torque_nm.shape}, expected ({k},)")
+        if self.steer_torque_Nm.shape != (k,):
+            raise ValueError(f"SimulationResult.steer_torque_Nm: shape {self.steer_torque_Nm.shape}, expected ({k},)")
         object.__setattr__(self, "units", MappingProxyType(dict(self.units)))
         object.__setattr__(self, "effects", tuple(self.effects))
 
@@ -100,7 +100,7 @@ class SimulationResult:
             "sample_rate_hz": float(self.sample_rate_hz),
             "pre_trigger_s": float(self.pre_trigger_s),
             "time_s": self.time_s.tolist(),
-            "steer_torque_nm": self.steer_torque_nm.tolist(),
+            "steer_torque_Nm": self.steer_torque_Nm.tolist(),
             "outputs": {k: v.tolist() for k, v in self.outputs.items()},
             "states": {k: v.tolist() for k, v in self.states.items()},
             "units": dict(self.units),

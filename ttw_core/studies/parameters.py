@@ -23,7 +23,7 @@ from typing import Any, Literal, Mapping, Sequence
 import numpy as np
 import scipy.stats
 
-from ..params.base import ParameterSet
+from ..params.base import ParameterSet, renamed_hint
 
 DistributionKind = Literal["normal", "uniform", "truncated_normal"]
 #: A normal distribution must keep its mean +- this many standard deviations inside the
@@ -76,7 +76,7 @@ def resolve_field(param_class: type[ParameterSet], name: str) -> FieldBounds:
         if fields is None or part not in fields or part == "uncertainty":
             known = sorted(k for k in (fields or {}) if k != "uncertainty")
             where = ".".join(parts[:i]) or param_class.__name__
-            raise ValueError(f"{name}: no parameter {part!r} in {where}; known: {known}")
+            raise ValueError(f"{name}: no parameter {part!r} in {where}{renamed_hint(part)}; known: {known}")
         info = fields[part]
         ann = info.annotation
         if i < len(parts) - 1:

@@ -130,8 +130,8 @@ class _LogData:
 class PulseEstimate:
     """The fitted steering-torque pulse of one log (half sine)."""
 
-    peak_nm: float
-    peak_nm_se: float
+    peak_Nm: float
+    peak_Nm_se: float
     start_s: float
     start_s_se: float
     duration_s: float
@@ -395,7 +395,7 @@ def fit_logs(model: Model, logs: Sequence[TrackLog], *, free: Sequence[FreeParam
     prob = _Problem(model, logs, channels, free, window_end_s, method, fixed, prior_weight=weight)
     if start is not None:
         for d, pulse in zip(prob.logs, start.pulses):
-            d.start_guess, d.peak_guess, d.duration_guess = pulse.start_s, pulse.peak_nm, pulse.duration_s
+            d.start_guess, d.peak_guess, d.duration_guess = pulse.start_s, pulse.peak_Nm, pulse.duration_s
     elif method == "linear":
         prob.seed_timing()
     x0, lo, hi = prob.initial()

@@ -36,7 +36,7 @@ from ..models.base import Model
 #: multibody set has one tyre for all three wheels, so the front tyre's values are carried.
 SHARED_FIELDS: dict[str, str] = {
     "castor_trail_m": "castor_trail_m",
-    "caster_angle_rad": "caster_angle_rad",
+    "castor_angle_rad": "castor_angle_rad",
     "steer_damping_Nms_per_rad": "steer_damping_Nms_per_rad",
     "total_mass_kg": "total_mass_kg",
     "gravity_mps2": "gravity_mps2",

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ..models.base import Model
+from ..params.base import renamed_hint
 
 #: Parameter-set aliases: one name sets several fields.
 ALIASES: dict[str, tuple[str, ...]] = {
@@ -92,7 +93,8 @@ def _field_bounds(params, field: str) -> tuple[float, float, str]:
     info = type(params).model_fields.get(field)
     if info is None:
         known = sorted(n for n, f in type(params).model_fields.items() if f.annotation in (float, int))
-        raise KeyError(f"unknown parameter {field!r}; parameters of this set: {known + sorted(ALIASES)}")
+        raise KeyError(f"unknown parameter {field!r}{renamed_hint(field)}; parameters of this set: "
+                       f"{known + sorted(ALIASES)}")
     lo, hi = -math.inf, math.inf
     for m in info.metadata:
         for attr, strict in (("gt", True), ("ge", False)):

@@ -17,7 +17,7 @@ CASES = [
     ("/analyses/mode-shapes", {"preset": "ttw_ct29", "speed_kmh": 65,
                                "effects": ["tyre_relaxation_lag"]}, ModeShapesResult),
     ("/simulations/steer-impulse", {"preset": "ttw_ct29", "speed_kmh": 60, "duration_s": 0.5,
-                                    "torque": {"type": "half_sine", "peak_nm": 10, "duration_s": 0.05}}, SimulationOut),
+                                    "torque": {"type": "half_sine", "peak_Nm": 10, "duration_s": 0.05}}, SimulationOut),
 ]
 
 

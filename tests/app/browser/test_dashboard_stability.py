@@ -100,7 +100,7 @@ def test_vehicle_form_shows_the_api_422_next_to_the_field_and_stores_a_vehicle(d
     assert trail.input_value() == "0.029"
     # angles at the edge in degrees, with the digits the stored radians carry: Table 4's 0.1442 rad is
     # "8.262" (it read "8.26205140579")
-    assert page.input_value("#param-caster_angle_rad") == "8.262"
+    assert page.input_value("#param-castor_angle_rad") == "8.262"
     # each value's source (the paper's table or equation) is a column of the form
     assert "Table 1" in page.inner_text("tr[data-path='castor_trail_m'] td.src")
     assert page.locator("table.params thead th", has_text="source").count() >= 1

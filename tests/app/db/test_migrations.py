@@ -1,6 +1,9 @@
 """The ORM metadata and the Alembic migrations agree; upgrade/downgrade round-trips, on SQLite and
 on a real PostgreSQL server (``tests/app/pg.py``; skipped where its binaries are not installed)."""
 
+import json
+import re
+
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
@@ -207,4 +210,169 @@ def test_server_processes_starting_at_once_on_an_empty_postgresql_database_migra
     assert results == ["ok"] * 3, results
     db = create_database(url)
     assert migrate.is_up_to_date(db.engine) and _diff(db.engine) == []
+    db.dispose()
+
+
+# -- 0004: castor, newton metres ----------------------------------------------------------------
+
+#: The names 0004 renames, written out here (not read from the migration or the code).
+OLD_TO_NEW = {"caster_angle_rad": "castor_angle_rad", "peak_nm": "peak_Nm", "peak_nm_se": "peak_Nm_se",
+              "torque_nm": "torque_Nm", "steer_torque_nm": "steer_torque_Nm"}
+OLD_WORD = re.compile(r"\b(caster_angle_rad|peak_nm|peak_nm_se|torque_nm|steer_torque_nm)\b")
+
+
+def _rows_of_0003(version: str):
+    """Rows a 0003 database held, with the old names: a vehicle (overrides, full set, two versions, a
+    note), a steering-impulse job and its cached answer, a failed job, a comparison, an accepted
+    diagnosis, and a log whose summary names the file's steer_torque_Nm column (left alone)."""
+    import datetime as dt
+
+    from ttw_core.params.presets import get_preset
+
+    at = dt.datetime(2026, 12, 1, tzinfo=dt.timezone.utc)
+    params = {("caster_angle_rad" if k == "castor_angle_rad" else k): v
+              for k, v in get_preset("ttw_ct29").params.model_dump(mode="json").items()}
+    params["caster_angle_rad"] = 0.15
+    params["uncertainty"] = {**params["uncertainty"], "caster_angle_rad": 0.01}
+    physical = {k: v for k, v in params.items() if k != "uncertainty"}
+    body = {"model": "sharp71_equivalent", "method": "linear", "hold": "foh", "speed_kmh": 65.0,
+            "sample_rate_hz": 1000.0, "pre_trigger_s": 0.0, "n_samples": 3, "time_s": [0.0, 0.001, 0.002],
+            "steer_torque_nm": [0.0, 1.25, 2.49], "outputs": {"steer_angle": [0.0, 1e-06, 4e-06]}, "states": None,
+            "units": {"time_s": "s", "steer_torque_nm": "N m", "steer_angle": "rad"}, "terminated": False,
+            "termination_reason": None, "termination_time_s": None, "cached": True}
+    candidate = {"kind": "parameter", "name": "caster_angle_rad", "values": {"caster_angle_rad": 0.152},
+                 "standard_errors": {"caster_angle_rad": 0.004}, "error_after": 0.18, "error_reduction": 0.1,
+                 "bic": -10.0, "criterion_difference": -12.5, "identifiability": {"max_correlation": 0.2},
+                 "screen_score": None, "fit_seconds": 0.5, "model": None, "parameters": None}
+    diagnosis = {"id": "d" * 64, "vehicle_id": 1, "version": 1, "log_ids": [], "verdict": "recalibrate",
+                 "explanation": "Recalibrate caster_angle_rad to 0.152 +- 0.004: error 0.200 -> 0.180.",
+                 "criterion": "BIC with effective sample size", "n_samples": 6000, "n_effective_samples": 500.0,
+                 "baseline_error": 0.2, "noise_floor": 0.05, "candidates": [candidate], "seconds": 3.0,
+                 "cached": False}
+    pulse = {"peak_nm": 20.1, "peak_nm_se": 0.3, "start_s": 0.0, "start_s_se": 0.001, "duration_s": 0.05,
+             "duration_s_se": 0.001}
+    torque = {"type": "half_sine", "peak_nm": 20.0, "duration_s": 0.05, "start_s": 0.0}
+    inputs = {"speed_kmh": 65.0, "torque": torque, "duration_s": 0.002, "sample_rate_hz": 1000.0,
+              "pre_trigger_s": 0.0, "method": "linear", "hold": "foh", "include_states": False}
+    return {
+        "vehicles": [{"id": 1, "name": "old", "model": "sharp71_equivalent", "preset": "ttw_ct29",
+                      "overrides": {"caster_angle_rad": 0.15}, "parameters": params, "effects": [], "version": 2,
+                      "created_at": at, "updated_at": at}],
+        "vehicle_versions": [
+            {"id": 1, "vehicle_id": 1, "number": 1, "model": "sharp71_equivalent", "parameters": params,
+             "effects": [], "note": "created", "created_at": at},
+            {"id": 2, "vehicle_id": 1, "number": 2, "model": "sharp71_equivalent", "parameters": params,
+             "effects": [], "note": "recalibrated caster_angle_rad from diagnosis dddddddddddd", "created_at": at}],
+        "cached_results": [{"key": "c" * 64, "kind": "steer-impulse", "package_version": version,
+                            "body": json.dumps(body, separators=(",", ":")), "created_at": at}],
+        "jobs": [
+            {"id": "a" * 32, "kind": "steer-impulse", "state": "succeeded", "progress": 1.0, "created_at": at,
+             "request": {"kind": "steer-impulse", "model": "sharp71_equivalent", "parameters": physical,
+                         "inputs": inputs},
+             "result_key": "c" * 64, "started_at": at, "finished_at": at},
+            {"id": "b" * 32, "kind": "steer-impulse", "state": "failed", "progress": 0.0, "created_at": at,
+             "request": {"kind": "steer-impulse", "model": "sharp71_equivalent", "parameters": physical,
+                         "inputs": {**inputs, "torque": {**torque, "peak_nm": 1e5}}},
+             "error": {"status_code": 422, "detail": [{"loc": ["body", "torque", "peak_nm"],
+                                                       "msg": "Input should be less than or equal to 10000",
+                                                       "type": "less_than_equal"}]},
+             "finished_at": at}],
+        "comparisons": [{"id": 1, "vehicle_id": 1, "version": 1, "log_ids": [], "calibrate": ["caster_angle_rad"],
+                         "total_error": 0.2, "created_at": at,
+                         "result": {"model": "sharp71_equivalent", "effects": [],
+                                    "calibrated": {"caster_angle_rad": {"value": 0.152, "se": 0.004}},
+                                    "logs": [{"name": "run 1", "speed_kmh": 65.0, "pulse": pulse}]}}],
+        "diagnoses": [{"id": "d" * 64, "vehicle_id": 1, "version": 1, "log_ids": [], "result": diagnosis,
+                       "accepted_candidate": "caster_angle_rad", "accepted_version": 2, "created_at": at}],
+        "track_logs": [{"id": 1, "name": "run 1", "vehicle_id": 1, "speed_kmh": 65.0, "format": "csv",
+                        "size_bytes": 1, "sha256": "ab", "content": b"\x00", "created_at": at,
+                        "summary": {"columns": ["time_s", "steer_torque_Nm"], "source_units": {"steer_torque": "Nm"}}}],
+    }
+
+
+def _read(engine, rows):
+    """The rows of ``rows``' tables as stored now (JSON decoded; the cached body parsed)."""
+    out = {}
+    with engine.connect() as conn:
+        for name, items in rows.items():
+            table = Base.metadata.tables[name]
+            pk = list(table.primary_key.columns)[0]
+            got = [dict(r._mapping) for r in conn.execute(table.select().order_by(pk))]
+            for r in got:
+                if name == "cached_results":
+                    r["body"] = json.loads(r["body"])
+            out[name] = [{k: r[k] for k in item} for r, item in zip(got, items)]
+    return out
+
+
+def test_0004_renames_castor_and_the_torques_in_every_stored_json(empty_url, tmp_path):
+    """A 0003 database holding the old names, upgraded, reads back through the service with the new
+    ones only (the cached answer of a job in the new shape, the vehicle usable); downgraded, every row
+    is as it was. The log summary, which describes a file, is not touched either way."""
+    from fastapi.testclient import TestClient
+
+    from app.core.config import Settings
+    from app.main import create_app
+    from app.schemas.simulations import SimulationOut
+    from app.services.tasks import package_version
+
+    db = create_database(empty_url)
+    migrate.upgrade(db.engine, "0003")
+    rows = _rows_of_0003(package_version())
+    with db.engine.begin() as conn:
+        for name in ("vehicles", "vehicle_versions", "track_logs", "cached_results", "jobs", "comparisons",
+                     "diagnoses"):
+            for row in rows[name]:
+                conn.execute(Base.metadata.tables[name].insert(), row)
+    before = _read(db.engine, rows)
+    assert OLD_WORD.search(json.dumps(before, default=str))
+    migrate.upgrade(db.engine)
+    assert migrate.current_revision(db.engine) == "0004"
+    after = _read(db.engine, rows)
+    stored = json.dumps({k: v for k, v in after.items() if k != "track_logs"}, default=str)
+    assert not OLD_WORD.search(stored), OLD_WORD.findall(stored)
+    assert after["track_logs"] == before["track_logs"]
+    assert after["cached_results"][0]["body"]["steer_torque_Nm"] == [0.0, 1.25, 2.49]
+    db.dispose()
+
+    settings = Settings(data_dir=tmp_path / "d", database_url=empty_url, job_engine="local", job_processes=False)
+    with TestClient(create_app(settings)) as client:
+        texts = []
+
+        def get(path):
+            r = client.get(f"/api/v1{path}")
+            assert r.status_code == 200, (path, r.text)
+            texts.append(r.text)
+            return r.json()
+        v = get("/vehicles/1")
+        assert v["parameters"]["castor_angle_rad"] == 0.15 and v["overrides"] == {"castor_angle_rad": 0.15}
+        assert v["parameters"]["uncertainty"]["castor_angle_rad"] == 0.01
+        versions = get("/vehicles/1/versions")["items"]
+        assert versions[1]["note"] == "recalibrated castor_angle_rad from diagnosis dddddddddddd"
+        job = get(f"/jobs/{'a' * 32}")
+        assert job["state"] == "succeeded"
+        SimulationOut.model_validate(job["result"])     # the stored answer in the schema of today's 200
+        assert job["result"]["steer_torque_Nm"] == [0.0, 1.25, 2.49]
+        assert job["result"]["units"]["steer_torque_Nm"] == "N m"
+        failed = get(f"/jobs/{'b' * 32}")
+        assert failed["error"]["detail"][0]["loc"] == ["body", "torque", "peak_Nm"]
+        comparison = get("/comparisons/1")
+        assert comparison["calibrate"] == ["castor_angle_rad"]
+        assert set(comparison["result"]["calibrated"]) == {"castor_angle_rad"}
+        assert comparison["result"]["logs"][0]["pulse"]["peak_Nm"] == 20.1
+        assert comparison["result"]["logs"][0]["pulse"]["peak_Nm_se"] == 0.3
+        diagnosis = get(f"/diagnoses/{'d' * 64}")
+        assert diagnosis["accepted_candidate"] == "castor_angle_rad" == diagnosis["candidates"][0]["name"]
+        assert diagnosis["candidates"][0]["values"] == {"castor_angle_rad": 0.152}
+        assert diagnosis["explanation"].startswith("Recalibrate castor_angle_rad to 0.152")
+        get("/vehicles/1/history")
+        for text_ in texts:
+            assert not OLD_WORD.search(text_), OLD_WORD.findall(text_)
+        r = client.post("/api/v1/analyses/root-locus",
+                        json={"vehicle_id": 1, "speeds_kmh": {"start": 20, "stop": 40, "step": 10}})
+        assert r.status_code == 200, r.text          # the stored set validates under the new name
+
+    db = create_database(empty_url)
+    migrate.downgrade(db.engine, "0003")
+    assert _read(db.engine, rows) == before
     db.dispose()

@@ -65,7 +65,7 @@ def test_generated_base_block_equals_hand_for_perturbed_parameters(scale, j1xz, 
     """Random (valid) parameter sets, with and without the rider dof present: the base
     block never depends on the optional bodies (the totals of Table 4 are kept)."""
     p0 = get_preset("ttw_ct29").params
-    names = ["front_mass_kg", "front_Jz_kgm2", "Jx_kgm2", "Jz_kgm2", "e_m", "castor_trail_m", "caster_angle_rad",
+    names = ["front_mass_kg", "front_Jz_kgm2", "Jx_kgm2", "Jz_kgm2", "e_m", "castor_trail_m", "castor_angle_rad",
              "h_m", "h1_m", "crown_radius_m", "Jp1_kgm2", "c1_m"]
     p = p0.model_copy(update={n: getattr(p0, n) * s for n, s in zip(names, scale)} | {"front_Jxz_kgm2": j1xz})
     P = build_parts(p)

@@ -43,7 +43,7 @@ def test_rider_arms_inertia_is_moved_from_the_rear_body_to_the_steered_body():
     sys = model(eff).linearize(V65)
     ref = build_parts(P29.model_copy(update={"front_Jz_kgm2": P29.front_Jz_kgm2 + eff.inertia_kgm2}))
     base = model().linearize(V65)
-    eta = P29.caster_angle_rad
+    eta = P29.castor_angle_rad
     dM = sys.M - base.M
     expect = np.zeros((4, 4))
     expect[3, 3] = eff.inertia_kgm2

@@ -131,6 +131,6 @@ def test_geometry_parameters_move_the_coupling():
     lo = model(get_effect("frame_torsional_compliance")(axis_height_m=0.0)).assembly.parts
     hi = model(get_effect("frame_torsional_compliance")(axis_height_m=0.5)).assembly.parts
     assert abs(lo.wF[0, 4]) < 0.05 < abs(hi.wF[0, 4])
-    assert lo.gq[0, 4] == pytest.approx(np.cos(P29.caster_angle_rad))   # camber per twist
-    assert lo.sq[0, 4] == pytest.approx(np.sin(P29.caster_angle_rad))   # heading per twist
+    assert lo.gq[0, 4] == pytest.approx(np.cos(P29.castor_angle_rad))   # camber per twist
+    assert lo.sq[0, 4] == pytest.approx(np.sin(P29.castor_angle_rad))   # heading per twist
     assert_allclose(build_parts(P29).M_mech, lo.M_mech[:4, :4])

@@ -40,7 +40,7 @@ def _after_pulse(truth: Truth):
     model = _model(truth.preset)
     A, B = model.state_matrices([truth.speed_kmh / 3.6])
     A, b = A[0], B[0][:, 0]
-    s, d, pk = truth.hit_time_s, truth.pulse_duration_s, truth.pulse_peak_nm
+    s, d, pk = truth.hit_time_s, truth.pulse_duration_s, truth.pulse_peak_Nm
     sol = scipy.integrate.solve_ivp(lambda t, x: A @ x + b * pk * math.sin(math.pi * (t - s) / d), (s, s + d),
                                     np.zeros(A.shape[0]), method="DOP853", rtol=1e-11, atol=1e-14,
                                     dense_output=True)

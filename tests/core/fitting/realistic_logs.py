@@ -53,7 +53,7 @@ class Truth:
     real_poles: tuple[float, ...]
     hit_time_s: float        # start of the torque pulse [s] (record time base)
     pulse_duration_s: float
-    pulse_peak_nm: float
+    pulse_peak_Nm: float
     noise: str
     rho: float
 

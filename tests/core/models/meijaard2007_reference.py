@@ -56,12 +56,12 @@ K2 = [[0.0, 76.59734589573222],
 #   (D. L. Peterson: "Every eigenvalue they published in Table 2 of that paper is
 #   hand coded as written in that paper"; array ``evals``, a 4 x 11 complex
 #   matrix: row 0 capsize/real, rows 1-2 weave pair (real pair at v = 0),
-#   row 3 castering; column = speed).
+#   row 3 castoring; column = speed).
 # Cross-checks: hazelnusse/OBD, src/whippleeig.cpp, commit 0bf67cc8 (the same table as
 #   a MATLAB matrix in a comment, trailing zeros dropped); and an independent
 #   Python transcription ("pathfinder" test, repository not resolved by the
 #   index) at v = 0, 4, 5, 10, which agrees to <= 3e-14 (it prints the
-#   castering roots as -12.15861426576447 and -14.07838969279822 where OBD has
+#   castoring roots as -12.15861426576447 and -14.07838969279822 where OBD has
 #   ...76450 and ...79820: last-digit transcription noise).
 # Each entry: the set of four eigenvalues at that speed (order irrelevant).
 # ----------------------------------------------------------------------------------
@@ -75,7 +75,7 @@ _WEAVE = [None,  # v = 0: two real roots, below
           -0.77534188219585 + 4.46486771378823j, -1.52644486584142 + 5.87673060598709j,
           -2.13875644258362 + 7.19525913329805j, -2.69348683581097 + 8.46037971396931j,
           -3.21675402252485 + 9.69377351531791j, -3.72016840437287 + 10.90681139476287j]
-_CASTER = [5.53094371765393,  # v = 0: the castering slot holds +5.53 (and the weave slots +3.13, -5.53)
+_CASTOR = [5.53094371765393,  # v = 0: the castoring slot holds +5.53 (and the weave slots +3.13, -5.53)
            -7.11008014637442, -8.67387984831735, -10.35101467245920, -12.15861426576450,
            -14.07838969279820, -16.08537123098030, -18.15788466125262, -20.27940894394569,
            -22.43788559040858, -24.62459635017404]
@@ -85,13 +85,13 @@ TABLE2_EIGENVALUES: dict[float, tuple[complex, ...]] = {
 }
 for _i in range(1, 11):
     TABLE2_EIGENVALUES[float(_i)] = (complex(_CAPSIZE[_i]), _WEAVE[_i], _WEAVE[_i].conjugate(),
-                                     complex(_CASTER[_i]))
-assert TABLE2_EIGENVALUES[0.0][0] == _CAPSIZE[0] and TABLE2_EIGENVALUES[0.0][3] == _CASTER[0]
+                                     complex(_CASTOR[_i]))
+assert TABLE2_EIGENVALUES[0.0][0] == _CAPSIZE[0] and TABLE2_EIGENVALUES[0.0][3] == _CASTOR[0]
 
-#: Table 2 rows by mode for v >= 1 m/s: the real capsize root, the weave pair (positive imaginary part), castering.
+#: Table 2 rows by mode for v >= 1 m/s: the real capsize root, the weave pair (positive imaginary part), castoring.
 TABLE2_CAPSIZE = dict(zip(TABLE2_SPEEDS[1:], _CAPSIZE[1:]))
 TABLE2_WEAVE = dict(zip(TABLE2_SPEEDS[1:], _WEAVE[1:]))
-TABLE2_CASTER = dict(zip(TABLE2_SPEEDS[1:], _CASTER[1:]))
+TABLE2_CASTOR = dict(zip(TABLE2_SPEEDS[1:], _CASTOR[1:]))
 
 # ----------------------------------------------------------------------------------
 # Table 2 part (a): characteristic speeds [m/s].

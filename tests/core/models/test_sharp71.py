@@ -73,7 +73,7 @@ def _meijaard_as_equivalent(C_per_load: float) -> EquivalentMotorcycleParameters
         # Jxz is the product integral(x z dm) in z-up axes = the z-down tensor entry TT[0, 2].
         Jx_kgm2=TT[0, 0] + mT * zT ** 2, Jy_kgm2=TT[1, 1] + mT * zT ** 2, Jz_kgm2=TT[2, 2], Jxz_kgm2=float(TT[0, 2]),
         a_m=w - xT, b_m=xT, c1_m=xA - xT, c2_m=mA * (xA - xT) / (mT - mA), e_m=uA,
-        castor_trail_m=c, caster_angle_rad=lam, h_m=-zT, h1_m=-zA, steer_damping_Nms_per_rad=0.0,
+        castor_trail_m=c, castor_angle_rad=lam, h_m=-zT, h1_m=-zA, steer_damping_Nms_per_rad=0.0,
         R01_m=t["rF"], R02_m=t["rR"], Jp1_kgm2=t["IFyy"], Jp2_kgm2=t["IRyy"],
         C1alpha_per_load=C_per_load, C2alpha_per_load=C_per_load, C1gamma_per_load=0.0, C2gamma_per_load=0.0,
         C1Mz_per_load_m=0.0, C2Mz_per_load_m=0.0, front_relaxation_length_m=0.0, rear_relaxation_length_m=0.0,

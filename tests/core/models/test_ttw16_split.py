@@ -76,11 +76,11 @@ def test_simulate_uses_the_split_integrator_for_the_multibody_model():
     res = simulate(model, 65 / 3.6, HalfSinePulse(20.0, 0.05), duration_s=0.3, method="nonlinear")
     sysn = model.nonlinear_system(65 / 3.6)
     rtol = inspect.signature(simulate).parameters["rtol"].default
-    run = simulate_nonlinear(sysn, res.time_s, res.steer_torque_nm, np.zeros(len(sysn.state_names)), hold="foh",
+    run = simulate_nonlinear(sysn, res.time_s, res.steer_torque_Nm, np.zeros(len(sysn.state_names)), hold="foh",
                              input_index=0, roll_index=sysn.state_names.index("phi"), roll_fn=None,
                              roll_limit_rad=1.0, rtol=rtol, atol=1e-9)
     A, B = sysn.linear_split
-    split = simulate_split(sysn, A, B, res.time_s, res.steer_torque_nm, np.zeros(len(sysn.state_names)),
+    split = simulate_split(sysn, A, B, res.time_s, res.steer_torque_Nm, np.zeros(len(sysn.state_names)),
                            hold="foh", input_index=0, roll_index=sysn.state_names.index("phi"), roll_limit_rad=1.0,
                            rtol=1e-4 if rtol is None else rtol, atol=1e-9)
     i = sysn.state_names.index("delta")

@@ -109,7 +109,7 @@ def test_state_matrices_match_dtk_printout():
 
 def test_table2_eigenvalues_all_speeds():
     # Table 2, v = 0, 1, ..., 10 m/s, 14 decimals printed. Measured: max |difference| 6.1e-13
-    # (castering root at 7 m/s, relative 3.3e-14); the tolerance leaves room for LAPACK builds.
+    # (castoring root at 7 m/s, relative 3.3e-14); the tolerance leaves room for LAPACK builds.
     speeds = np.array(ref.TABLE2_SPEEDS)
     ev = eigenvalues(MODEL, speeds)
     worst = 0.0
@@ -122,14 +122,14 @@ def test_table2_eigenvalues_all_speeds():
 
 @pytest.mark.parametrize("v", [1.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0])
 def test_table2_modes_by_name(v):
-    # Mode structure for v >= 1: one real capsize root, a weave pair, one castering root.
+    # Mode structure for v >= 1: one real capsize root, a weave pair, one castoring root.
     ev = eigenvalues(MODEL, [v])[0]
     complex_ = ev[np.abs(ev.imag) > 1e-9]
     real = np.sort(ev[np.abs(ev.imag) <= 1e-9].real)
     assert complex_.size == 2 and real.size == 2
     weave = complex_[np.argmax(complex_.imag)]
     assert_allclose(weave, ref.TABLE2_WEAVE[v], rtol=1e-12, atol=1e-11)
-    assert_allclose(real[0], ref.TABLE2_CASTER[v], rtol=1e-12, atol=1e-11)
+    assert_allclose(real[0], ref.TABLE2_CASTOR[v], rtol=1e-12, atol=1e-11)
     assert_allclose(real[1], ref.TABLE2_CAPSIZE[v], rtol=1e-12, atol=1e-11)
 
 

@@ -16,7 +16,7 @@ def test_presets_reproduce_table_4():
     # Table 4: m = 301 kg, m1 = 48.5 kg, Jx = 128.984, Jz = 104.86, Jxz = -19.62 kg m^2, eta = 0.1442 rad,
     # e1 = 0.0287 m (from 29 mm ground trail), sigma = 0.0259 m, Fz1/Fz2 = 1744.2/1210.2 N
     assert (p.total_mass_kg, p.front_mass_kg, p.Jx_kgm2, p.Jz_kgm2, p.Jxz_kgm2) == (301.0, 48.5, 128.984, 104.86, -19.62)
-    assert p.caster_angle_rad == 0.1442 and p.e1_m == pytest.approx(0.0287, abs=5e-5)
+    assert p.castor_angle_rad == 0.1442 and p.e1_m == pytest.approx(0.0287, abs=5e-5)
     assert (p.Fz1_N, p.Fz2_N) == (1744.2, 1210.2)
     assert [PRESETS[f"ttw_ct{c}"].params.castor_trail_m for c in (15, 29, 46)] == [0.015, 0.029, 0.046]
     assert p.chassis.torsional_stiffness_Nm_per_rad == 1.98e5          # Table 3
@@ -26,7 +26,7 @@ def test_presets_reproduce_table_4():
 @pytest.mark.parametrize("field,value", [
     ("total_mass_kg", 0.0), ("total_mass_kg", -301.0), ("front_mass_kg", 0.0), ("Jz_kgm2", -1.0),
     ("front_Jz_kgm2", 0.0), ("h_m", 0.0), ("R01_m", -0.3), ("steer_damping_Nms_per_rad", -1.0),
-    ("Jx_kgm2", math.nan), ("Fz1_N", math.inf), ("caster_angle_rad", 2.0), ("caster_angle_rad", -0.1),
+    ("Jx_kgm2", math.nan), ("Fz1_N", math.inf), ("castor_angle_rad", 2.0), ("castor_angle_rad", -0.1),
     ("e_m", 1e300),
 ])
 def test_impossible_values_are_rejected_naming_the_field(field, value):
@@ -120,3 +120,23 @@ def test_uncertainty_declarations_are_checked_by_name():
                       ({"vehicle.nope": 1.0}, "vehicle.nope")):
         with pytest.raises(ValidationError, match=word):
             p.with_overrides(uncertainty=bad)
+
+
+@pytest.mark.parametrize("build", [
+    lambda: P(caster_angle_rad=0.15),
+    lambda: get_preset("ttw_ct29").params.with_overrides({"caster_angle_rad": 0.15}),
+    lambda: get_preset("ttw16_ct29").params.with_overrides({"caster_angle_rad": 0.15}),
+])
+def test_the_old_spelling_caster_is_refused_with_the_new_name(build):
+    """``caster_angle_rad`` became ``castor_angle_rad``: refused at the old name, saying the new one
+    (not "extra inputs are not permitted" there plus "field required" at the new name)."""
+    with pytest.raises(ValidationError) as info:
+        build()
+    errors = info.value.errors()
+    assert [(e["loc"], e["type"], e["msg"]) for e in errors] == [
+        (("caster_angle_rad",), "renamed", "renamed to castor_angle_rad")]
+
+
+def test_an_uncertainty_under_the_old_name_says_the_new_one():
+    with pytest.raises(ValidationError, match=r"uncertainty\['caster_angle_rad'\].*renamed to castor_angle_rad"):
+        get_preset("ttw_ct29").params.with_overrides({"uncertainty": {"caster_angle_rad": 0.01}})

@@ -42,7 +42,7 @@ def test_signature_is_the_public_contract():
 
 def test_result_shapes_units_and_time_axis(result, model):
     n = 1101  # 0.1 s pre-trigger + 1.0 s at 1 kHz, both ends
-    assert result.n_samples == n and result.time_s.shape == (n,) and result.steer_torque_nm.shape == (n,)
+    assert result.n_samples == n and result.time_s.shape == (n,) and result.steer_torque_Nm.shape == (n,)
     assert result.time_s[0] == pytest.approx(-0.1) and result.time_s[-1] == pytest.approx(1.0)
     assert result.pre_trigger_s == pytest.approx(0.1) and result.sample_rate_hz == 1000.0
     assert result.model_name == "sharp71_equivalent" and result.speed_mps == V65 and not result.terminated
@@ -51,15 +51,15 @@ def test_result_shapes_units_and_time_axis(result, model):
     assert {"delta", "phi", "y", "psi", "delta_dot"} <= set(result.states)
     assert result.units["steer_angle"] == "rad" and result.units["yaw_rate"] == "rad/s"
     assert result.units["lateral_velocity"] == "m/s" and result.units["time_s"] == "s"
-    assert result.units["steer_torque_nm"] == "N m" and result.units["y"] == "m"
-    assert set(result.outputs) | set(result.states) | {"time_s", "steer_torque_nm"} == set(result.units)
+    assert result.units["steer_torque_Nm"] == "N m" and result.units["y"] == "m"
+    assert set(result.outputs) | set(result.states) | {"time_s", "steer_torque_Nm"} == set(result.units)
 
 
 def test_torque_start_is_on_the_time_axis(result):
     """The pulse starts at t = 0 (the trigger); nothing moves before it."""
-    on = np.flatnonzero(result.steer_torque_nm)
+    on = np.flatnonzero(result.steer_torque_Nm)
     assert result.time_s[on[0]] == pytest.approx(0.001) and result.time_s[on[-1]] == pytest.approx(0.049)
-    assert result.steer_torque_nm.max() == pytest.approx(20.0)
+    assert result.steer_torque_Nm.max() == pytest.approx(20.0)
     pre = result.time_s <= 0.0
     assert np.all(result.outputs["steer_angle"][pre] == 0.0)
     assert np.abs(result.outputs["steer_angle"][~pre]).max() > 1e-3
@@ -105,7 +105,7 @@ def test_linear_and_nonlinear_share_the_interface(model):
     lin = simulate(model, V65, RectangularPulse(5.0, 0.02), duration_s=0.5, hold="zoh")
     nl = simulate(model, V65, RectangularPulse(5.0, 0.02), duration_s=0.5, hold="zoh", method="nonlinear")
     assert set(lin.outputs) == set(nl.outputs) and lin.hold == nl.hold == "zoh"
-    assert_allclose(lin.steer_torque_nm, nl.steer_torque_nm)
+    assert_allclose(lin.steer_torque_Nm, nl.steer_torque_Nm)
     # nonlinear states: the linear ones plus the lagged slips (exact Eq. A10)
     assert set(nl.states) - set(lin.states) == {"front_slip_lagged", "rear_slip_lagged"}
 

@@ -35,42 +35,42 @@ def test_rectangular_pulse_covers_whole_samples():
 
 def test_pulses_are_frozen_and_validated():
     p = HalfSinePulse(1, 2)
-    assert isinstance(p.peak_nm, float)
+    assert isinstance(p.peak_Nm, float)
     with pytest.raises(Exception):
-        p.peak_nm = 3.0  # frozen
+        p.peak_Nm = 3.0  # frozen
     for cls in (HalfSinePulse, RectangularPulse):
         with pytest.raises(ValueError, match="duration_s"):
             cls(1.0, 0.0)
         with pytest.raises(ValueError, match="duration_s"):
             cls(1.0, -0.1)
-        with pytest.raises(ValueError, match="peak_nm"):
+        with pytest.raises(ValueError, match="peak_Nm"):
             cls(float("nan"), 0.1)
         with pytest.raises(ValueError, match="start_s"):
             cls(1.0, 0.1, start_s=float("inf"))
-        with pytest.raises(ValueError, match="peak_nm"):
+        with pytest.raises(ValueError, match="peak_Nm"):
             cls("big", 0.1)
 
 
 def test_sampled_torque_interpolates_and_is_zero_outside():
     s = SampledTorque([0.0, 0.01, 0.02], [0.0, 4.0, 0.0])
     assert_allclose(s.torque([-0.01, 0.0, 0.005, 0.015, 0.02, 0.03]), [0, 0, 2, 2, 0, 0], atol=1e-12)
-    assert not s.time_s.flags.writeable and not s.torque_nm.flags.writeable
+    assert not s.time_s.flags.writeable and not s.torque_Nm.flags.writeable
 
 
-@pytest.mark.parametrize("time_s, torque_nm, field", [
-    ([0.0, 0.1, 0.2], [1.0, 2.0], "torque_nm"),
-    ([0.0, 0.1], [1.0, 2.0, 3.0], "torque_nm"),
+@pytest.mark.parametrize("time_s, torque_Nm, field", [
+    ([0.0, 0.1, 0.2], [1.0, 2.0], "torque_Nm"),
+    ([0.0, 0.1], [1.0, 2.0, 3.0], "torque_Nm"),
     ([0.0, 0.1, 0.1], [1.0, 2.0, 3.0], "time_s"),
     ([0.0, 0.2, 0.1], [1.0, 2.0, 3.0], "time_s"),
     ([0.0, float("nan")], [1.0, 2.0], "time_s"),
-    ([0.0, 0.1], [1.0, float("inf")], "torque_nm"),
+    ([0.0, 0.1], [1.0, float("inf")], "torque_Nm"),
     ([0.0], [1.0], "time_s"),
     ([[0.0, 0.1]], [[1.0, 2.0]], "time_s"),
     (["a", "b"], [1.0, 2.0], "time_s"),
 ])
-def test_sampled_torque_rejects(time_s, torque_nm, field):
+def test_sampled_torque_rejects(time_s, torque_Nm, field):
     with pytest.raises(ValueError, match=field):
-        SampledTorque(time_s, torque_nm)
+        SampledTorque(time_s, torque_Nm)
 
 
 # -- grid ------------------------------------------------------------------------------
@@ -127,7 +127,7 @@ def test_sample_torque_accepts_inputs_series_and_none():
 
 
 @pytest.mark.parametrize("torque", [
-    np.zeros(10), np.zeros(12), np.zeros((11, 1)), 5.0, "pulse", {"peak_nm": 1.0},
+    np.zeros(10), np.zeros(12), np.zeros((11, 1)), 5.0, "pulse", {"peak_Nm": 1.0},
     np.r_[np.zeros(10), np.nan], [object()] * 11,
 ])
 def test_sample_torque_rejects(torque):

@@ -216,7 +216,7 @@ def test_agrees_with_lsim(hold, interp):
     A, B = model.state_matrices([V65])
     names, _, Cy = model.output_matrix(V65)
     res = simulate(model, V65, HalfSinePulse(20.0, 0.05, start_s=0.1), duration_s=2.0, pre_trigger_s=0.1, hold=hold)
-    u = res.steer_torque_nm
+    u = res.steer_torque_Nm
     _, y, _ = scipy.signal.lsim((A[0], B[0], Cy, np.zeros((len(names), 1))), u, res.time_s - res.time_s[0],
                                 interp=interp)
     for i, name in enumerate(names):

@@ -41,9 +41,9 @@ def test_pulses_are_recovered_from_noisy_logs():
     fit = fit_logs(_model(), logs)
     for (kmh, peak, start, dur), p in zip(CASES, fit.pulses):
         # the impulse (peak x duration) is what the response pins down best
-        assert p.peak_nm * p.duration_s == pytest.approx(peak * dur, rel=0.02)
+        assert p.peak_Nm * p.duration_s == pytest.approx(peak * dur, rel=0.02)
         assert p.start_s == pytest.approx(start, abs=0.005)
-        assert abs(p.peak_nm - peak) < 5 * p.peak_nm_se + 0.05 * abs(peak)
+        assert abs(p.peak_Nm - peak) < 5 * p.peak_Nm_se + 0.05 * abs(peak)
     # a perfect model leaves unit-variance weighted residuals
     assert fit.rss / fit.n_samples == pytest.approx(1.0, abs=0.15)
 

@@ -36,7 +36,7 @@ function request() {
   return {
     ...specBody(),
     speed_kmh: num($("#th-speed")),
-    torque: { type: $("#th-shape").value, peak_nm: num($("#th-peak")), duration_s: num($("#th-pulse")), start_s: num($("#th-start")) ?? 0 },
+    torque: { type: $("#th-shape").value, peak_Nm: num($("#th-peak")), duration_s: num($("#th-pulse")), start_s: num($("#th-start")) ?? 0 },
     duration_s: num($("#th-duration")), pre_trigger_s: num($("#th-pre")) ?? 0, sample_rate_hz: num($("#th-rate")),
     method: $("#th-method").value,
   };
@@ -78,7 +78,7 @@ async function versionRuns(log, base, bar) {
     }
     const body = { model: v.model, parameters: v.parameters, speed_kmh: base.speed_kmh, duration_s: base.duration_s,
                    pre_trigger_s: base.pre_trigger_s, sample_rate_hz: base.sample_rate_hz, method: base.method,
-                   torque: pulse ? { type: "half_sine", peak_nm: pulse.peak_nm, duration_s: pulse.duration_s, start_s: pulse.start_s } : base.torque };
+                   torque: pulse ? { type: "half_sine", peak_Nm: pulse.peak_Nm, duration_s: pulse.duration_s, start_s: pulse.start_s } : base.torque };
     if ((v.effects || []).length) body.effects = v.effects.map((e) => ({ name: e.name, parameters: e.parameters || {} }));
     bar.update(k / items.length, `version ${n}`);
     const sim = await post("/simulations/steer-impulse", body);
@@ -126,7 +126,7 @@ function render(sim, log) {
   const second = "tilt_lever_angle" in sim.outputs ? "tilt_lever_angle" : "roll_angle";
   const channels = ["steer_angle", second];
   const traces = [{
-    type: "scatter", mode: "lines", x: sim.time_s, y: sim.steer_torque_nm, name: "steering torque (model input)",
+    type: "scatter", mode: "lines", x: sim.time_s, y: sim.steer_torque_Nm, name: "steering torque (model input)",
     xaxis: "x", yaxis: "y3", line: { color: "#555", width: 1.2 }, hovertemplate: "t %{x:.3f} s<br>%{y:.2f} N m<extra></extra>",
   }];
   channels.forEach((ch, i) => {
@@ -219,7 +219,7 @@ function csv() {
     const deg = sim.units[ch] === "rad";
     ys.forEach((y, k) => rows.push(["model", ch, sim.time_s[k], deg ? y * DEG : y, deg ? "deg" : sim.units[ch]]));
   }
-  sim.steer_torque_nm.forEach((y, k) => rows.push(["model", "steer_torque", sim.time_s[k], y, "N m"]));
+  sim.steer_torque_Nm.forEach((y, k) => rows.push(["model", "steer_torque", sim.time_s[k], y, "N m"]));
   if (log && log.data) {
     for (const [ch, ys] of Object.entries(log.data.channels)) {
       const deg = (log.data.units || {})[ch] === "rad";

@@ -186,7 +186,7 @@ function renderComparison(c, meta = {}) {
     attrs: { class: (l.channels || []).some((ch) => ch.nrmse > 1.5 * ch.noise_floor_nrmse) ? "bad" : "" },
     cells: [l.name, l.speed_kmh, l.nrmse,
             (l.channels || []).map((ch) => `${ch.channel}: ${fmt(ch.nrmse, 3)} (floor ${fmt(ch.noise_floor_nrmse, 2)})`).join("; "),
-            l.pulse ? `${fmt(pick(l.pulse, "peak_nm"), 3)} N m, ${fmt(pick(l.pulse, "duration_s"), 3)} s at ${fmt(pick(l.pulse, "start_s"), 3)} s` : "–",
+            l.pulse ? `${fmt(pick(l.pulse, "peak_Nm"), 3)} N m, ${fmt(pick(l.pulse, "duration_s"), 3)} s at ${fmt(pick(l.pulse, "start_s"), 3)} s` : "–",
             Object.entries(l.ljung_box_pvalue || {}).map(([k, p]) => `${k} ${fmt(p, 2)}`).join(", ")],
   }));
   $("#val-log-table").replaceChildren(table(["log", "km/h", "NRMSE", "per channel", "fitted pulse", "Ljung–Box p"], logRows));

@@ -92,7 +92,7 @@ def test_mode_shapes_name_every_coordinate(client):
 @pytest.mark.parametrize("method", ["linear", "nonlinear"])
 def test_steer_impulse_outputs_delta_and_the_lever_relative_to_the_front_body(client, method):
     req = {"preset": "ttw16_ct29", "speed_kmh": 65, "duration_s": 1.0, "pre_trigger_s": 0.1, "method": method,
-           "torque": {"type": "half_sine", "peak_nm": 20, "duration_s": 0.05}, "include_states": True}
+           "torque": {"type": "half_sine", "peak_Nm": 20, "duration_s": 0.05}, "include_states": True}
     r = client.post(SI, json=req)
     assert r.status_code == 200, r.text
     body = r.json()
@@ -114,7 +114,7 @@ def test_linear_path_agrees_with_the_core(client):
     from ttw_core.simulation import HalfSinePulse, simulate
 
     req = {"preset": "ttw16_ct29", "speed_kmh": 40, "duration_s": 0.5, "pre_trigger_s": 0.0,
-           "torque": {"type": "half_sine", "peak_nm": 10, "duration_s": 0.04}}
+           "torque": {"type": "half_sine", "peak_Nm": 10, "duration_s": 0.04}}
     body = client.post(SI, json=req).json()
     ref = simulate(_core(), 40 / 3.6, HalfSinePulse(10, 0.04), duration_s=0.5)
     np.testing.assert_allclose(body["outputs"]["steer_angle"], ref.outputs["steer_angle"], rtol=0, atol=1e-15)

@@ -7,7 +7,7 @@ from helpers import API, assert_422_at, wait_for_job
 
 SI = f"{API}/simulations/steer-impulse"
 BASE = {"preset": "ttw_ct29", "speed_kmh": 65, "duration_s": 2.0, "pre_trigger_s": 0.1,
-        "torque": {"type": "half_sine", "peak_nm": 20, "duration_s": 0.05}}
+        "torque": {"type": "half_sine", "peak_Nm": 20, "duration_s": 0.05}}
 
 
 def test_steer_impulse_time_history(client):
@@ -17,7 +17,7 @@ def test_steer_impulse_time_history(client):
     assert body["n_samples"] == 2101 == len(body["time_s"]) == len(body["outputs"]["steer_angle"])
     assert body["time_s"][0] == pytest.approx(-0.1) and body["time_s"][-1] == pytest.approx(2.0)
     assert body["speed_kmh"] == 65 and body["method"] == "linear" and body["states"] is None
-    assert max(body["steer_torque_nm"]) == pytest.approx(20, rel=1e-3)
+    assert max(body["steer_torque_Nm"]) == pytest.approx(20, rel=1e-3)
     assert body["units"]["steer_angle"] == "rad"
     assert body["cached"] is False
 
@@ -38,10 +38,10 @@ def test_steer_impulse_matches_the_core_and_is_cached(client, count_core_calls):
 
 
 def test_other_torques_and_free_response(client):
-    rect = client.post(SI, json={**BASE, "torque": {"type": "rectangular", "peak_nm": 5, "duration_s": 0.01, "start_s": 0.0},
+    rect = client.post(SI, json={**BASE, "torque": {"type": "rectangular", "peak_Nm": 5, "duration_s": 0.01, "start_s": 0.0},
                                  "hold": "zoh"})
     assert rect.status_code == 200, rect.text
-    sampled = client.post(SI, json={**BASE, "torque": {"type": "sampled", "time_s": [0, 0.02, 0.04], "torque_nm": [0, 10, 0]}})
+    sampled = client.post(SI, json={**BASE, "torque": {"type": "sampled", "time_s": [0, 0.02, 0.04], "torque_Nm": [0, 10, 0]}})
     assert sampled.status_code == 200, sampled.text
     free = client.post(SI, json={**BASE, "torque": None, "initial_state": {"phi": 0.01}})
     assert free.status_code == 200, free.text
@@ -60,10 +60,10 @@ def test_nonlinear_path(client):
     ({"duration_s": 0}, ("body", "duration_s")),
     ({"duration_s": 600, "sample_rate_hz": 100_000}, ("body", "duration_s")),  # above the sample cap
     ({"sample_rate_hz": 0}, ("body", "sample_rate_hz")),
-    ({"torque": {"type": "half_sine", "peak_nm": 20}}, ("body", "torque")),
-    ({"torque": {"type": "sawtooth", "peak_nm": 20, "duration_s": 0.1}}, ("body", "torque")),
-    ({"torque": {"type": "sampled", "time_s": [0, 0.1], "torque_nm": [1]}}, ("body", "torque")),
-    ({"torque": {"type": "sampled", "time_s": [0, 0.1, 0.05], "torque_nm": [1, 2, 3]}}, ("body", "torque", "time_s", 2)),
+    ({"torque": {"type": "half_sine", "peak_Nm": 20}}, ("body", "torque")),
+    ({"torque": {"type": "sawtooth", "peak_Nm": 20, "duration_s": 0.1}}, ("body", "torque")),
+    ({"torque": {"type": "sampled", "time_s": [0, 0.1], "torque_Nm": [1]}}, ("body", "torque")),
+    ({"torque": {"type": "sampled", "time_s": [0, 0.1, 0.05], "torque_Nm": [1, 2, 3]}}, ("body", "torque", "time_s", 2)),
     ({"initial_state": {"nope": 1.0}}, ("body", "initial_state")),
     ({"initial_state": {"phi": 3.0}}, ("body", "initial_state")),  # beyond the roll limit
     ({"method": "magic"}, ("body", "method")),
@@ -74,9 +74,20 @@ def test_invalid_simulation_requests_are_422(client, change, loc):
     assert_422_at(client.post(SI, json={**BASE, **change}), *loc)
 
 
+@pytest.mark.parametrize("torque, old, new", [
+    ({"type": "half_sine", "peak_nm": 20, "duration_s": 0.05}, "peak_nm", "peak_Nm"),
+    ({"type": "rectangular", "peak_nm": 5, "duration_s": 0.01}, "peak_nm", "peak_Nm"),
+    ({"type": "sampled", "time_s": [0, 0.02], "torque_nm": [0, 10]}, "torque_nm", "torque_Nm"),
+])
+def test_an_old_torque_name_is_422_saying_the_new_one(client, torque, old, new):
+    """Newton metres are _Nm (_nm reads as nanometres): the old name is refused at its place, with the new one."""
+    body = assert_422_at(client.post(SI, json={**BASE, "torque": torque}), "body", "torque")
+    assert [(i["loc"][-1], i["msg"], i["type"]) for i in body["detail"]] == [(old, f"renamed to {new}", "renamed")]
+
+
 def test_nan_torque_is_422(client):
     r = client.post(SI, content=b'{"preset": "ttw_ct29", "speed_kmh": 65, "torque": {"type": "half_sine", '
-                                b'"peak_nm": NaN, "duration_s": 0.05}}', headers={"content-type": "application/json"})
+                                b'"peak_Nm": NaN, "duration_s": 0.05}}', headers={"content-type": "application/json"})
     assert_422_at(r, "body", "torque")
 
 

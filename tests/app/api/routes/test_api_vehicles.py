@@ -126,3 +126,27 @@ def test_vehicles_page_with_limit_and_offset(client):
     page = client.get(f"{API}/vehicles", params={"limit": 2, "offset": 1}).json()
     assert [v["name"] for v in page["items"]] == ["v1", "v2"]
     assert (page["total"], page["limit"], page["offset"]) == (3, 2, 1)
+
+
+@pytest.mark.parametrize("path, body, loc", [
+    (V, {"name": "old", "preset": "ttw_ct29", "parameters": {"caster_angle_rad": 0.15}},
+     ["body", "parameters", "caster_angle_rad"]),
+    (V, {"name": "old", "model": "ttw_multibody", "parameters": {"caster_angle_rad": 0.15}},
+     ["body", "parameters", "caster_angle_rad"]),
+    (f"{API}/analyses/root-locus", {"model": "sharp71_equivalent", "parameters": {"caster_angle_rad": 0.15},
+                                    "speeds_kmh": {"start": 20, "stop": 40, "step": 10}},
+     ["body", "parameters", "caster_angle_rad"]),
+])
+def test_the_old_spelling_caster_is_422_saying_castor(client, path, body, loc):
+    r = client.post(path, json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"] == [{"loc": loc, "msg": "renamed to castor_angle_rad", "type": "renamed"}]
+
+
+def test_a_parameter_named_by_its_old_spelling_says_the_new_one(client):
+    """Names given as values (a study's axis) are looked up by the core, whose message names the new spelling."""
+    r = client.post(f"{API}/parameter-studies", json={
+        "preset": "ttw_ct29", "kind": "grid", "modes": ["weave"], "speeds_kmh": {"start": 20, "stop": 40, "step": 10},
+        "grid": [{"parameter": "caster_angle_rad", "start": 0.1, "stop": 0.2, "num": 2}]})
+    body = assert_422_at(r, "body", "grid", 0, "parameter")
+    assert "renamed to castor_angle_rad" in body["detail"][0]["msg"]
