@@ -215,9 +215,7 @@ def test_server_processes_starting_at_once_on_an_empty_postgresql_database_migra
 
 # -- 0004: castor, newton metres ----------------------------------------------------------------
 
-#: The names 0004 renames, written out here (not read from the migration or the code).
-OLD_TO_NEW = {"caster_angle_rad": "castor_angle_rad", "peak_nm": "peak_Nm", "peak_nm_se": "peak_Nm_se",
-              "torque_nm": "torque_Nm", "steer_torque_nm": "steer_torque_Nm"}
+#: The old names 0004 renames, written out here (not read from the migration or the code).
 OLD_WORD = re.compile(r"\b(caster_angle_rad|peak_nm|peak_nm_se|torque_nm|steer_torque_nm)\b")
 
 
