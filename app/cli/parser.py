@@ -124,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--castor-trail-mm", type=float)
     p.add_argument("--n-modes", type=int, help="damped modes (default: chosen by BIC)")
     p.add_argument("--n-real", type=int, default=None, help="real exponential terms (default: chosen, 0-2)")
+    p.add_argument("--real-terms", choices=("all_valid", "bic"), default="all_valid",
+                   help="how R is chosen when --n-real is not given: every real term with a valid fit (default) or "
+                        "the BIC's choice")
     p.add_argument("--baseline", choices=["offset", "drift", "none"], default="drift")
     p.add_argument("--window", help="start_s:stop_s (default: automatic)")
     _output_args(p)

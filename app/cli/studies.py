@@ -275,7 +275,8 @@ def cmd_fit(args) -> None:
     if args.n_modes is not None and args.n_modes < 1:
         raise CliError("--n-modes: must be at least 1")
     try:
-        fit = fit_log(log, n_modes=args.n_modes, n_real=args.n_real, baseline=args.baseline, window=window)
+        fit = fit_log(log, n_modes=args.n_modes, n_real=args.n_real, real_terms=args.real_terms,
+                      baseline=args.baseline, window=window)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     if args.format == "json":

@@ -82,6 +82,9 @@ class FitRequest(RequestModel):
     n_modes: Annotated[int, Field(ge=1, le=8)] | None = Field(None, description="Number of damped modes K (null: chosen by BIC)")
     n_real: Annotated[int, Field(ge=0, le=4)] | None = Field(
         None, description="Real exponential terms R, e.g. the capsize root (null: chosen with K, 0-2)")
+    real_terms: Literal["all_valid", "bic"] = Field(
+        "all_valid", description="How R is chosen when n_real is null: every real term with a valid fit (nuisance "
+                                 "terms: leaving out a real root biases the modes) or the BIC's choice")
     channels: list[Annotated[str, Field(max_length=64)]] | None = Field(None, min_length=1, max_length=8,
                                                                        description="Channels fitted jointly (default: every angle channel)")
     window: FitWindow | None = Field(None, description="Fit window [s] (default: the automatic free-decay window)")

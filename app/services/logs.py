@@ -290,8 +290,8 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
             raise InvalidRequest.at(["body", "channels"], f"unknown channel(s) {unknown}; the log has {sorted(log.channels)}")
     window = "auto" if opts["window"] is None else (opts["window"]["start_s"], opts["window"]["stop_s"])
     try:
-        fit = fitting.fit_log(log, channels=channels, n_modes=opts["n_modes"], n_real=opts["n_real"], baseline=opts["baseline"],
-                      window=window)
+        fit = fitting.fit_log(log, channels=channels, n_modes=opts["n_modes"], n_real=opts["n_real"],
+                              real_terms=opts.get("real_terms", "all_valid"), baseline=opts["baseline"], window=window)
     except (ValueError, ArithmeticError) as exc:
         field = getattr(exc, "field", None)
         loc = ["body", "window"] if field == "window" or "window" in str(exc) else ["body"]

@@ -23,6 +23,7 @@ the choice of K and R), :mod:`.rules` (the "not resolved" rule),
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Sequence
 
 import numpy as np
@@ -42,7 +43,8 @@ from .inputs import (
 )
 from .noise import fit_ar, whiten
 from .quantisation import MAX_CORRECTED_NOISE_STEPS, detect_step, expected_reading, noise_sd_mle
-from .order import invalid_reason, order_candidates, select_order, unresolved_modes
+from .order import (invalid_reason, order_candidates, representatives, select_order, unresolved_modes,
+                    with_real_terms)
 from .result import FitResult
 from .rules import RESOLUTION_RULES
 from .starts import StartValues
@@ -64,7 +66,7 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
               n_real: int | None = None, baseline: str = "offset", window=None, max_modes: int = DEFAULT_MAX_MODES,
               max_real: int = DEFAULT_MAX_REAL, noise_model: str = "ar", lags: int = DEFAULT_LAGS,
               alpha: float = DEFAULT_ALPHA, search_rate_hz: float | None = None,
-              quantisation_correction: bool = True) -> FitResult:
+              quantisation_correction: bool = True, real_terms: str = "bic") -> FitResult:
     """Fit Eq. 9 (K damped modes + R real terms + baseline) to a free decay.
 
     Parameters
@@ -96,6 +98,11 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
         comes. Use it only when every mode lies far below ``search_rate_hz / 2``;
         :func:`fit_log` uses 200 Hz (the TTW's modes lie below 15 Hz, Fig. 14).
         None (default): the search runs on the record itself.
+    real_terms : how R is chosen when ``n_real`` is None: ``"bic"`` (default: the
+        BIC's choice among the valid fits of each K) or ``"all_valid"`` (the largest R
+        whose fit is valid: real terms as nuisance terms, the default of
+        :func:`fit_log`, because a vehicle's real roots are in a track log's response;
+        :func:`~ttw_core.fitting.order.representatives` gives the evidence).
     quantisation_correction : when True (default), channels whose readings lie on a
         uniform grid (an ADC) with noise below one step are refitted on the readings
         less their mean quantisation bias (:func:`_debias_quantisation`,
@@ -177,7 +184,7 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     >>> [round(m.frequency_hz, 6) for m in fit.modes], [round(m.decay_rate_per_s, 6) for m in fit.modes]
     ([2.0, 8.0], [1.5, 6.0])
     """
-    check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, lags, alpha)
+    check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, lags, alpha, real_terms)
     t_all, data, units, win, all_channels, meta = fit_inputs(signal_or_log, time_s, channels, window)
     check_time(t_all)
     win_range, win_method, win_note = resolve_window(t_all, all_channels, win)
@@ -200,7 +207,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     coarse = block_average(Y0 / sig, valid, dt, q)
     starts = StartValues(_filled(coarse.Y, coarse.mask > 0), coarse.dt,
                          2 * max(Ks) + max(Rs) + {"none": 0, "offset": 1, "drift": 2}[baseline] + 2, baseline)
-    found = select_order(coarse.Y, coarse.mask > 0, coarse.dt, baseline, Ks, Rs, starts, noise_model, auto_k)
+    found = select_order(coarse.Y, coarse.mask > 0, coarse.dt, baseline, Ks, Rs, starts, noise_model, auto_k,
+                         real_terms)
     notes += found.notes
     fit, refit_notes = _refit(found, Y0, valid, sig, dt, noise_model, auto_k)
     notes += refit_notes
@@ -210,6 +218,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
         notes += q_note
     method = "bic" if (n_modes is None or n_real is None) else "fixed"
     search_note = "" if q == 1 else f" on the record block-averaged over {q} samples ({1 / coarse.dt:.4g} Hz)"
+    if n_real is None and real_terms == "all_valid":
+        search_note += ", R then raised to every real term with a valid fit (real_terms='all_valid')"
     res = assemble_result(fit, Y_fit, valid, t, dt, names, units, order_candidates(found.done), method,
                           starts.pencil.singular_values, win_method, lags, alpha, meta, notes, search_note)
     if Y_fit is not Y:
@@ -284,7 +294,13 @@ def _refit(found, Y0, valid, sig, dt, noise_model: str, automatic: bool) -> tupl
     done = found.done
     ranked = sorted((c.bic, key) for key, c in done.items() if not c.reason)
     if found.chosen is not None:
-        ranked = [(0.0, found.chosen)] + [r for r in ranked if r[1] != found.chosen]
+        # With real terms as nuisance terms, one that keeps the chosen fit from converging on the record is
+        # dropped before a mode is: the same K with fewer real terms comes next, then the other valid orders by BIC.
+        K, R = found.chosen
+        fewer = [(0.0, (K, r)) for r in range(R - 1, -1, -1) if (K, r) in done and not done[(K, r)].reason
+                 and found.real_terms == "all_valid"]
+        first = {found.chosen} | {k for _, k in fewer}
+        ranked = [(0.0, found.chosen)] + fewer + [x for x in ranked if x[1] not in first]
     tried = []
     for _, key in ranked[:MAX_REFIT_TRIES]:
         fit, why = _fit_on_record(done[key].spec, done[key].sol.theta, Y0, valid, sig, dt, noise_model, automatic)
@@ -297,20 +313,23 @@ def _refit(found, Y0, valid, sig, dt, noise_model: str, automatic: bool) -> tupl
         tried.append(f"K={key[0]}, R={key[1]}: {why[0]}")
     attempts = [(c.bic, key) for key, c in done.items() if c.sol is not None]
     reasons = "; ".join(f"K={K}, R={R}: {c.reason or 'not valid on the record'}" for (K, R), c in done.items())
-    if not attempts:
-        raise RuntimeError(f"the nonlinear fit could not start for any order ({reasons})")
-    key = min(attempts)[1]
-    cand = done[key]
     mask = valid.astype(float)
     Yw = Y0 / sig
-    sol = varpro.solve(Yw, dt, cand.spec, cand.sol.theta, mask=mask)
-    if sol is None:
-        ev = varpro.evaluate(cand.sol.theta, Yw, dt, cand.spec, mask=mask)
-        if ev is None:
-            raise RuntimeError(f"no order gave a valid fit and the best attempt cannot be evaluated ({reasons})")
-        sol = varpro.VarproSolution(cand.sol.theta, ev[2], ev[3], ev[0], 0, False)
-    return Solved(cand.spec, sol, False, Yw, mask, sig, None), [
-        f"no order gave a valid fit, so none is reported as converged ({reasons})"]
+    # Report the lowest-BIC attempt that can be evaluated on the record; the baseline alone (K = R = 0, linear
+    # least squares) always can.
+    for _, key in sorted(attempts) + [(math.inf, None)]:
+        spec = done[key].spec if key is not None else ModelSpec(0, 0, next(iter(done.values())).spec.baseline)
+        theta = done[key].sol.theta if key is not None else np.zeros(0)
+        sol = varpro.solve(Yw, dt, spec, theta, mask=mask) if key is not None else None
+        if sol is None:
+            ev = varpro.evaluate(theta, Yw, dt, spec, mask=mask)
+            if ev is None:
+                continue
+            sol = varpro.VarproSolution(theta, ev[2], ev[3], ev[0], 0, False)
+        what = "" if key is not None else "; the baseline alone is shown"
+        return Solved(spec, dataclasses.replace(sol, converged=False) if key is None else sol, False, Yw, mask, sig,
+                      None), [f"no order gave a valid fit, so none is reported as converged ({reasons}){what}"]
+    raise AssertionError("the baseline-only model is always evaluable")
 
 
 def _pruned(fit: Solved, key, found, Y0, valid, sig, dt, noise_model: str, notes: list[str]):
@@ -318,10 +337,15 @@ def _pruned(fit: Solved, key, found, Y0, valid, sig, dt, noise_model: str, notes
     search with that many fewer modes is refitted instead (at most twice)."""
     for _ in range(2):
         u = unresolved_modes(fit, fit.Zw, fit.zmask, dt)
-        alts = sorted((c.bic, k) for k, c in found.done.items() if not c.reason and k[0] == key[0] - u)
-        if u == 0 or not alts:
+        if u == 0:
             break
-        alt = alts[0][1]
+        # Nuisance real terms beyond the BIC's choice go before a mode does.
+        alt = representatives(found.done).get(key[0])
+        if found.real_terms != "all_valid" or alt is None or alt[1] >= key[1]:
+            alt = with_real_terms(found.done, representatives(found.done).get(key[0] - u), found.real_terms,
+                                  *(found.record or ()))
+        if alt is None:
+            break
         new, why = _fit_on_record(found.done[alt].spec, found.done[alt].sol.theta, Y0, valid, sig, dt, noise_model,
                                   True)
         if new is None:
@@ -375,16 +399,18 @@ def _fit_on_record(spec: ModelSpec, theta, Y0, valid, sig, dt, noise_model: str,
 
 def fit_log(log: TrackLog, *, channels: Sequence[str] | None = None, n_modes: int | None = None,
             n_real: int | None = None, baseline: str = "drift", window="auto",
-            search_rate_hz: float | None = SEARCH_RATE_HZ, **kwargs) -> FitResult:
+            search_rate_hz: float | None = SEARCH_RATE_HZ, real_terms: str = "all_valid", **kwargs) -> FitResult:
     """Fit a track log's free decay with the automatic window (and a drift baseline).
 
     A convenience over :func:`fit_decay` for logs: ``window="auto"`` (override
     with ``(start_s, stop_s)``), ``baseline="drift"`` because real logs drift,
-    every angle channel jointly (shared poles), real terms and the AR noise
-    model chosen automatically, the order searched on the record block-averaged
+    every angle channel jointly (shared poles), every real term the record
+    carries kept (``real_terms="all_valid"``: the capsize and fast real roots are
+    nuisance terms whose omission biases the modes), the AR noise model chosen
+    automatically, the order searched on the record block-averaged
     to 200 Hz (``search_rate_hz``; None searches on the record itself).
     """
     if not isinstance(log, TrackLog):
         raise TypeError(f"fit_log takes a TrackLog, got {type(log).__name__}; use fit_decay for arrays")
     return fit_decay(log, channels=channels, n_modes=n_modes, n_real=n_real, baseline=baseline, window=window,
-                     search_rate_hz=search_rate_hz, **kwargs)
+                     search_rate_hz=search_rate_hz, real_terms=real_terms, **kwargs)

@@ -21,7 +21,8 @@ __all__ = ["fit_inputs", "resolve_window", "dropout_note", "check_options", "Coa
 SEARCH_RATE_HZ = 200.0
 
 
-def check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, lags, alpha) -> None:
+def check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, lags, alpha,
+                  real_terms: str = "bic") -> None:
     """ValueError naming the first bad option of :func:`~ttw_core.fitting.eq9.fit_decay`."""
     if baseline not in ("none", "offset", "drift"):
         raise ValueError(f"baseline must be 'none', 'offset' or 'drift', got {baseline!r}")
@@ -35,6 +36,8 @@ def check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, l
         raise ValueError(f"max_real must be an integer >= 0, got {max_real!r}")
     if noise_model not in ("ar", "white"):
         raise ValueError(f"noise_model must be 'ar' or 'white', got {noise_model!r}")
+    if real_terms not in ("bic", "all_valid"):
+        raise ValueError(f"real_terms must be 'bic' or 'all_valid', got {real_terms!r}")
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     if int(lags) != lags or lags < 1:

@@ -25,8 +25,11 @@ from .result import OrderCandidate
 from .rules import RESOLUTION_RULES, mode_amplitudes, shows_mode
 from .starts import best_real_start, nested_start
 
-__all__ = ["Candidate", "OrderSearch", "bic", "bic_eff", "invalid_reason", "fit_candidate", "search",
-           "unresolved_modes", "prune_unresolved", "order_candidates", "select_order"]
+__all__ = ["Candidate", "OrderSearch", "REAL_TERM_RULES", "bic", "bic_eff", "invalid_reason", "fit_candidate",
+           "representatives", "with_real_terms", "search", "unresolved_modes", "prune_unresolved", "order_candidates", "select_order"]
+
+#: How the number R of real terms is chosen when the caller leaves it free (:func:`representatives`).
+REAL_TERM_RULES = ("bic", "all_valid")
 
 
 def bic(cost: float, n_total: int, n_params: int) -> float:
@@ -114,13 +117,78 @@ def fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, au
     return best
 
 
-def search(Yw, mask, dt, baseline, Ks, Rs, starts, seeds=None, automatic=True, prune=True):
+def representatives(done, real_terms: str = "bic") -> dict[int, tuple[int, int]]:
+    """K -> the valid (K, R) that stands for K in the choice over K.
+
+    ``"bic"``: the lowest-BIC R. ``"all_valid"``: the largest R whose fit is valid
+    (ties by BIC), i.e. real terms treated as nuisance terms: on a track log the
+    vehicle's real roots (the capsize root and a fast one) are in the response
+    whether or not the BIC would pay for them, and leaving out a real root that is
+    there biases the modes that overlap it in time, while keeping one that is
+    barely there only widens the standard errors, which include it. Measured on
+    the realistic generator (``ttw_ct29`` at 70 km/h, AR(1) noise, 40 logs): BIC
+    chose R = 0 on 38 of 40 logs although the truth has roots at -31.1 and
+    +0.10 1/s; the wobble decay rate's mean z-score was -1.28 to -1.43 and the
+    weave frequency's -0.70; with every valid real term kept, -0.17 and +0.08.
+    """
+    if real_terms not in REAL_TERM_RULES:
+        raise ValueError(f"real_terms must be one of {REAL_TERM_RULES}, got {real_terms!r}")
+    reps: dict[int, tuple[int, int]] = {}
+    for key, c in done.items():
+        if c.reason:
+            continue
+        cur = reps.get(key[0])
+        if cur is None:
+            reps[key[0]] = key
+            continue
+        if real_terms == "all_valid":
+            better = key[1] > cur[1] or (key[1] == cur[1] and c.bic < done[cur].bic)
+        else:
+            better = c.bic < done[cur].bic
+        if better:
+            reps[key[0]] = key
+    return reps
+
+
+def _lowest(done, keys):
+    return min((done[k].bic, k) for k in keys)[1]
+
+
+def with_real_terms(done, key, real_terms: str, Yw=None, mask=None, dt=None):
+    """The fit reported for the chosen ``key`` under the ``real_terms`` rule.
+
+    ``"bic"``: ``key`` itself. ``"all_valid"``: the valid fit of the same K with the
+    most real terms (at least ``key``'s) that, when the record the candidates were
+    fitted on is given, leaves no more modes unshown than ``key``; ``key`` when none
+    does. A term's own amplitude/SE does not decide: on the prewhitened records of
+    ``ttw_ct29`` at 70 km/h the fast root (fitted at 33.5 1/s, truth 31.1) had
+    0.17-0.48, no more than the terms that stood for nothing, and a rule keeping
+    only terms above 1 SE brought the bias back (mean z of the wobble decay rate
+    -1.26 over 40 logs).
+    """
+    if real_terms == "bic" or key is None:
+        return key
+    if real_terms not in REAL_TERM_RULES:
+        raise ValueError(f"real_terms must be one of {REAL_TERM_RULES}, got {real_terms!r}")
+    more = sorted((k for k, c in done.items() if k[0] == key[0] and k[1] > key[1] and not c.reason),
+                  key=lambda k: -k[1])
+    for alt in more:
+        if Yw is None:
+            return alt
+        if unresolved_modes(done[alt], Yw, mask, dt) > unresolved_modes(done[key], Yw, mask, dt):
+            continue
+        return alt
+    return key
+
+
+def search(Yw, mask, dt, baseline, Ks, Rs, starts, seeds=None, automatic=True, prune=True, real_terms="bic"):
     """Fit every (K, R) in turn (K ascending; for each K every R) and choose by BIC among valid fits.
 
     The search over K stops at the first K whose best valid BIC is above that of K - 1
     (first local minimum). With ``prune`` (and ``automatic``) modes the data do not
-    show are pruned (:func:`prune_unresolved`). Returns (chosen (K, R) or None,
-    {(K, R): Candidate}).
+    show are pruned (:func:`prune_unresolved`). K is chosen by BIC whatever
+    ``real_terms``; with ``"all_valid"`` the chosen K then keeps every valid real
+    term (:func:`with_real_terms`). Returns (chosen (K, R) or None, {(K, R): Candidate}).
     """
     seeds = seeds or {}
     n_total = int(mask.sum()) * Yw.shape[1]
@@ -153,7 +221,7 @@ def search(Yw, mask, dt, baseline, Ks, Rs, starts, seeds=None, automatic=True, p
         chosen = min((c.bic, key) for key, c in done.items() if not c.reason)[1]
     if automatic and prune:
         chosen = prune_unresolved(chosen, done, Yw, mask, dt)
-    return chosen, done
+    return with_real_terms(done, chosen, real_terms, Yw, mask, dt), done
 
 
 def unresolved_modes(cand: Candidate, Yw, mask, dt) -> int:
@@ -174,15 +242,14 @@ def unresolved_modes(cand: Candidate, Yw, mask, dt) -> int:
 def prune_unresolved(chosen, done, Yw, mask, dt):
     """Structure the noise model does not capture (quantisation of a slow, small signal) can make BIC
     add modes that the data do not show. When the chosen fit has u modes with an undetermined frequency
-    or an insignificant amplitude, the best valid fit with u fewer modes is taken instead (at most twice)."""
+    or an insignificant amplitude, the representative (:func:`representatives`) with u fewer modes is taken
+    instead (at most twice)."""
     for _ in range(2):
         u = unresolved_modes(done[chosen], Yw, mask, dt)
-        if u == 0:
+        alt = representatives(done).get(chosen[0] - u)
+        if u == 0 or alt is None:
             break
-        alts = [(c.bic, key) for key, c in done.items() if not c.reason and key[0] == chosen[0] - u]
-        if not alts:
-            break
-        chosen = min(alts)[1]
+        chosen = alt
     return chosen
 
 
@@ -213,6 +280,8 @@ class OrderSearch:
     ar_models : the channels' AR noise models of that search (white models when none).
     whitened : the choice was made on the prewhitened record.
     notes : sentences for the result's notes.
+    real_terms : the rule that chose R (:func:`representatives`).
+    record : (Yw, mask, dt) of the record the candidates of ``done`` were fitted on.
     """
 
     chosen: tuple[int, int] | None
@@ -220,9 +289,12 @@ class OrderSearch:
     ar_models: list
     whitened: bool
     notes: list
+    real_terms: str = "bic"
+    record: tuple | None = None
 
 
-def select_order(Yw, valid, dt, baseline, Ks, Rs, starts, noise_model: str, automatic: bool) -> OrderSearch:
+def select_order(Yw, valid, dt, baseline, Ks, Rs, starts, noise_model: str, automatic: bool,
+                 real_terms: str = "bic") -> OrderSearch:
     """Choose (K, R) by BIC: :func:`search` on the weighted record; with the AR noise model, an AR(p) model of
     each channel's residual (:func:`~ttw_core.fitting.noise.fit_ar`) and the search again on the prewhitened
     record, where BIC's white-noise assumption holds, over the orders from one below the first choice with
@@ -234,24 +306,22 @@ def select_order(Yw, valid, dt, baseline, Ks, Rs, starts, noise_model: str, auto
     C = Yw.shape[1]
     mask = valid.astype(float)
     white = [ARNoise((), 1.0, 1.0)] * C
-    if noise_model != "ar":
-        chosen, done = search(Yw, mask, dt, baseline, Ks, Rs, starts, automatic=automatic, prune=False)
-        return OrderSearch(chosen, done, white, False, [])
-    chosen, done = search(Yw, mask, dt, baseline, Ks, Rs, starts, automatic=automatic, prune=False)
-    if chosen is None:
-        return OrderSearch(chosen, done, white, False, [])
+    chosen, done = search(Yw, mask, dt, baseline, Ks, Rs, starts, automatic=automatic, prune=False,
+                          real_terms=real_terms)
+    if noise_model != "ar" or chosen is None:
+        return OrderSearch(chosen, done, white, False, [], real_terms, (Yw, mask, dt))
     pruned = prune_unresolved(chosen, done, Yw, mask, dt) if automatic else chosen
     res = done[pruned].sol.residual
     ar_models = [fit_ar(res[:, c], valid) for c in range(C)]
     if not any(m.order for m in ar_models):
-        return OrderSearch(chosen, done, white, False, [])
+        return OrderSearch(chosen, done, white, False, [], real_terms, (Yw, mask, dt))
     Zw, vz = whiten(Yw, ar_models, valid)
     seeds = {key: c.sol.theta for key, c in done.items() if c.sol is not None}
     Kw = [k for k in Ks if min(pruned[0], chosen[0]) - 1 <= k <= max(pruned[0], chosen[0]) + 1]
     chosen_w, done_w = search(Zw, vz.astype(float), dt, baseline, Kw, Rs, starts, seeds=seeds, automatic=automatic,
-                              prune=False)
+                              prune=False, real_terms=real_terms)
     if chosen_w is None:
         return OrderSearch(chosen, done, white, False,
                            ["the order search on the prewhitened record found no valid order; the order was chosen "
-                            "on the record itself"])
-    return OrderSearch(chosen_w, done_w, ar_models, True, [])
+                            "on the record itself"], real_terms, (Yw, mask, dt))
+    return OrderSearch(chosen_w, done_w, ar_models, True, [], real_terms, (Zw, vz.astype(float), dt))

@@ -114,13 +114,12 @@ def test_realistic_logs_95_percent_intervals_small(noise):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over "
-                                       "200 logs with the quantisation correction (frequency / decay rate): white "
-                                       "weave 88 / 84.5 %, wobble 91.5 / 91 %; AR(1) weave 79.5 / 85.5 %, wobble "
-                                       "90.5 / 70 %. White: z-score sd 1.11-1.43, |mean| <= 0.39 (errors too small; "
-                                       "unquantised, 60 logs: sd 0.91-1.06, coverage 88-98 %). AR(1): sd 1.08-1.19 "
-                                       "but mean z -0.93 (weave frequency) and -1.43 (wobble decay rate): a bias, "
-                                       "which no sandwich estimate can cover (a Newey-West one with 30-300 lags "
-                                       "changed nothing)")
+                                       "200 logs with every valid real term kept (real_terms='all_valid'; "
+                                       "frequency / decay rate): white weave 93 / 88.5 %, wobble 90 / 93 %; AR(1) "
+                                       "weave 90 / 89 %, wobble 92.5 / 85.5 %. With the BIC's real terms: white "
+                                       "88 / 84.5, 91.5 / 91 %; AR(1) 79.5 / 85.5, 90.5 / 70 % (a bias from the "
+                                       "omitted fast real root, test_eq9_real_terms.py). The white-noise errors "
+                                       "miss the ADC's rounding (unquantised, 60 logs: z-score sd 0.91-1.06)")
 @pytest.mark.parametrize("noise", ["white", "ar1"])
 def test_realistic_logs_95_percent_intervals_200_seeds(noise):
     cover = _realistic_coverage(200, noise)

@@ -33,16 +33,28 @@ def test_pole_zscores_between_a_model_and_its_own_logs_stay_small(noise):
     assert z.size >= 12 and np.all(np.abs(z) <= 4.0), z
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met: measured 2026-12-15 with the quantisation correction (30 logs, "
-                                       "seed 707) white: 116 z-scores, sd 1.83, 9.5 % beyond 3 (max 7.7); AR(1): "
-                                       "120, sd 1.53, 4.2 % beyond 3 (max 4.7); mostly weaves (ttw_ct46 and "
-                                       "ttw_ct29); before the correction sd 1.81 and 1.54")
-@pytest.mark.parametrize("noise", ["white", "ar1"])
-def test_pole_zscores_are_standard_normal_on_coloured_noise(noise):
+def _standard_normal(noise):
     """30 logs, about 120 z-scores: their sd within 0.7-1.4 and at most 3 % beyond |z| > 3 (a standard normal
     has 0.27 %)."""
     z, significant = _zscores(30, noise, seed=707)
     assert z.size >= 100, z.size
     assert 0.7 < float(np.std(z)) < 1.4, float(np.std(z))
     assert np.mean(np.abs(z) > Z_SIGNIFICANT) <= 0.03, (significant, z)
+
+
+@pytest.mark.slow
+def test_pole_zscores_are_standard_normal_on_coloured_noise():
+    """AR(1) noise, rho = 0.9. Measured 2026-12-15 (30 logs, seed 707) with every valid real term kept
+    (``real_terms="all_valid"``): 120 z-scores, sd 1.31, 2.5 % beyond 3 (max 3.3), mean -0.09; with the BIC's
+    real terms it was sd 1.53, 4.2 % beyond 3 (max 4.7)."""
+    _standard_normal("ar1")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="not met: measured 2026-12-15 (30 logs, seed 707) with every valid real "
+                                       "term kept: 120 z-scores, sd 1.48, 5.8 % beyond 3 (max 5.7), mean 0.07, "
+                                       "mostly ttw_ct46 weaves; with the BIC's real terms sd 1.83, 9.5 % beyond 3 "
+                                       "(max 7.7). The white-noise errors miss the rounding of the 12-bit ADC "
+                                       "(test_eq9_coverage.py)")
+def test_pole_zscores_are_standard_normal_on_white_noise():
+    _standard_normal("white")

@@ -128,6 +128,12 @@ def test_fit_without_body_and_invalid_options(client, synthetic_log_csv):
     assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"channels": ["steer_torque"]}), "body", "channels")
     assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"window": {"start_s": 2, "stop_s": 1}}), "body", "window")
     assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"window": {"start_s": 50, "stop_s": 60}}), "body", "window")
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={"real_terms": "many"}), "body", "real_terms")
+    # The rule is part of the request: the BIC's choice is another result, and its note says how R was chosen.
+    bic = client.post(f"{LOGS}/{lid}/fit", json={"real_terms": "bic"}).json()
+    nuisance = client.post(f"{LOGS}/{lid}/fit", json={}).json()
+    assert "real_terms='all_valid'" in nuisance["order"]["note"]
+    assert "real_terms='all_valid'" not in bic["order"]["note"]
     assert client.post(f"{LOGS}/999/fit", json={}).status_code == 404
 
 
