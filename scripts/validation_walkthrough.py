@@ -44,7 +44,7 @@ def main(study: str = "hidden_frame_torsional_compliance") -> None:
             print(f"    {c['kind']:9s} {c['name']:36s} dBIC {c['criterion_difference']:10.1f}  error after {c['error_after']:.3f}")
         best = diag["candidates"][0]["name"]
         acc = client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": best}).json()
-        print(f"POST /diagnoses/{{id}}/accept {{'candidate': {best!r}}} -> version {acc['version']['number']}, "
+        print(f"POST /diagnoses/{{id}}/accept {{'candidate': {best!r}}} -> version {acc['version']['version']}, "
               f"total_error {acc['comparison']['total_error']:.3f}")
         hist = client.get(f"{API}/vehicles/{vid}/history").json()
         for h in hist["versions"]:

@@ -224,4 +224,7 @@ def full_covariance(theta: np.ndarray, L: np.ndarray, Y: np.ndarray, dt: float,
         diag = np.diag(cov).copy()
         diag[weight > 1e-6] = np.inf
         np.fill_diagonal(cov, diag)
-    return residual_variance * cov / np.outer(scale, scale)
+    # A parameter the data do not determine (a nuisance real term with no amplitude) may have a column scale so
+    # small that its variance overflows: an infinite variance is the answer (reported as not resolved).
+    with np.errstate(over="ignore"):
+        return residual_variance * cov / np.outer(scale, scale)

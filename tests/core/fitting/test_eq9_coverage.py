@@ -115,8 +115,8 @@ def test_realistic_logs_95_percent_intervals_small(noise):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over "
                                        "200 logs with every valid real term kept (real_terms='all_valid'; "
-                                       "frequency / decay rate): white weave 93 / 88.5 %, wobble 90 / 93 %; AR(1) "
-                                       "weave 90 / 89 %, wobble 92.5 / 85.5 %. With the BIC's real terms: white "
+                                       "frequency / decay rate): white weave 93 / 87.5 %, wobble 90 / 92 %; AR(1) "
+                                       "weave 90 / 89 %, wobble 93 / 85.5 %. With the BIC's real terms: white "
                                        "88 / 84.5, 91.5 / 91 %; AR(1) 79.5 / 85.5, 90.5 / 70 % (a bias from the "
                                        "omitted fast real root, test_eq9_real_terms.py). The white-noise errors "
                                        "miss the ADC's rounding (unquantised, 60 logs: z-score sd 0.91-1.06)")
