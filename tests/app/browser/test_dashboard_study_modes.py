@@ -1,27 +1,25 @@
-"""Dashboard, Validation view: for every shipped study the per-mode table is filled (issue 11).
+"""Dashboard, Validation view: a shipped study loaded and compared, its per-mode table filled (issue 11).
 
-Each study (``ttw_core/validation/data/<study>/``, whatever studies are shipped) is loaded and compared
-with its vehicle; the per-mode table must be filled: a weave row (the automatic Eq. 9 fit resolved the
-weave and the comparison matched it to the model's) for all logs but at most one, and a wobble row for
-all but at most two.
+The study is loaded as a new vehicle and compared with its logs; the per-mode table must be filled: a weave
+row (the automatic Eq. 9 fit resolved the weave and the comparison matched it to the model's) for all logs but
+at most one, and a wobble row for all but at most two.
 
-Measured (9 shipped studies): 7 have both rows for every log; ``hidden_steering_coulomb_friction`` (dry
-friction: not the linear decay Eq. 9 describes) has no row at 45 km/h and no wobble at 30 km/h, and
-``hidden_tyre_relaxation_lag`` has no row at 20 km/h (below the 30-100 km/h the fit is tested on).
-``multibody_truth`` (added later): weave rows on 4 of 5 logs (its 30 km/h record holds 0.78 s of free decay,
-less than half a weave period), no wobble row (see ``WOBBLE_NOT_COMPARED``).
+The browser takes the two studies whose tables have the most gaps (``STUDIES``; measured):
+``hidden_steering_coulomb_friction`` (dry friction: not the linear decay Eq. 9 describes) has no row at 45 km/h
+and no wobble at 30 km/h; ``multibody_truth`` has weave rows on 4 of 5 logs (its 30 km/h record holds 0.78 s
+of free decay, less than half a weave period) and no wobble row (``WOBBLE_NOT_COMPARED``). The table of every
+study (``hidden_tyre_relaxation_lag`` has no row at 20 km/h, below the 30-100 km/h the fit is tested on; the
+other seven have both rows for every log) is checked without the browser, on the baseline comparison of the
+study's diagnosis, in tests/core/validation/test_diagnose_studies.py.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import pytest
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
-DATA = Path(__file__).resolve().parents[3] / "ttw_core" / "validation" / "data"
-STUDIES = sorted(p.parent.name for p in DATA.glob("*/study.json"))
+STUDIES = ["hidden_steering_coulomb_friction", "multibody_truth"]
 #: Studies whose measured wobble is no model mode's: the comparison (MATCH_FRACTION 50 %) does not pair them.
 #: multibody_truth (measured 2026-12-15): the 16-DOF truth's wobble fits at 3.6-4.0 Hz on the 45-90 km/h logs,
 #: the equivalent vehicle's is at 5.9-6.6 Hz (55-65 % away); the study exists to call for a model change.
@@ -29,7 +27,7 @@ WOBBLE_NOT_COMPARED = {"multibody_truth"}
 
 
 @pytest.mark.parametrize("study", STUDIES)
-def test_per_mode_table_is_filled_for_every_study(dash, study):
+def test_per_mode_table_is_filled(dash, study):
     server = dash.server
     if not (server.has("get", "/studies") and server.has("post", "/comparisons")):
         pytest.skip("this build of the service has no studies or comparisons endpoints")

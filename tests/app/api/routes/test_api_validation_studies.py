@@ -1,19 +1,20 @@
-"""End to end through the REST API, on every shipped synthetic study (the validation loop):
-upload the study's logs through the generic ``POST /logs``, see the base model fail (or not),
-diagnose, check the verdict and that it names the truth first (an effect, or the one wrong
-parameter for the recalibration studies), accept it, and see the error fall to the noise level
-in the history.
+"""End to end through the REST API on the shipped synthetic studies (the validation loop): upload the
+study's logs through the generic ``POST /logs``, see the base model fail (or not), diagnose (a job), check
+the verdict and that it names the truth first (an effect, or the one wrong parameter for the recalibration
+studies, or the model move), accept it, and see the error fall to the noise level in the history.
 
 The studies were made by a truth that is not the code path under test (see
 ``ttw_core.validation.studies`` and ``ttw_core.validation.truths``): solve_ivp on the continuous
 pulse at 10 kHz, decimated, quantised, with noise, drift and an offset; the vehicle is evaluated
 by the linear ZOH/FOH recursion on sampled torque.
 
-Every study runs in the default run in a reduced form: the diagnosis tries the expected
-candidate against the strongest rivals (``RIVALS``: the candidates that came next in the full
-diagnoses, see the README) instead of every registered effect and every declared parameter.
-The friction study's reduced run also uses three of its five logs (``REDUCED_LOGS``). The full
-diagnosis of every study, on all its logs, is marked ``slow``.
+The default run takes this loop on the control (``adequate``) and on one hidden-effect study
+(``add_effect``), with the expected candidate and a rival or two (``LOOP``); the same loop for a
+recalibration is test_api_validation.py::test_recalibration_loop_end_to_end and for a model move
+test_api_multibody.py::test_move_to_the_multibody_model_end_to_end. The reduced diagnosis of every study
+(the expected candidate against its strongest rivals) is tests/core/validation/test_diagnose_studies.py.
+The full diagnosis of every study (every registered effect, every declared parameter), on all its logs,
+through the REST API, is marked ``slow``.
 """
 
 from __future__ import annotations
@@ -23,69 +24,30 @@ import pytest
 from helpers import API, wait_for_job
 from test_api_validation import _upload_study
 
-from ttw_core.validation.studies import STUDIES, available_studies, load_study_meta
+from ttw_core.validation.studies import available_studies, load_study_meta
 
 SHIPPED = available_studies()
 
-#: (effects, recalibrations) tried besides the expected candidate in the reduced run
-RIVALS: dict[str, tuple[list[str], list[str]]] = {
-    "control": (["rider_lean", "frame_torsional_compliance"], ["Jp2_kgm2", "castor_trail_m"]),
-    "steer_damping_mismatch": (["tyre_carcass_compliance", "tyre_relaxation_lag"], ["Jp1_kgm2"]),
-    "hidden_frame_torsional_compliance": (["speed_dependent_steering_damping", "rider_lean"],
-                                          ["steer_damping_Nms_per_rad", "Jx_kgm2"]),
-    "hidden_frame_lateral_compliance": (["tyre_carcass_compliance", "tyre_relaxation_lag"],
-                                        ["steer_damping_Nms_per_rad"]),
-    "hidden_rider_lean": (["frame_torsional_compliance", "speed_dependent_steering_damping"],
-                          ["Jxz_kgm2", "h_m", "Jx_kgm2"]),
-    "hidden_tyre_relaxation_lag": (["tyre_carcass_compliance", "frame_lateral_compliance"],
-                                   ["steer_damping_Nms_per_rad", "Jp1_kgm2"]),
-    "hidden_steering_coulomb_friction": (["rider_arms", "frame_torsional_compliance"], ["C1gamma_per_load"]),
-    "roll_inertia_mismatch": (["speed_dependent_steering_damping", "rider_lean"],
-                              ["h_m", "C1alpha_per_load", "Jp1_kgm2"]),
-    "front_cornering_stiffness_mismatch": (["rider_lean", "speed_dependent_steering_damping"],
-                                           ["h_m", "Jx_kgm2", "C1Mz_per_load_m"]),
-    # the strongest rivals of the full diagnosis (README), beside the move and its rigid-frame variant
-    "multibody_truth": (["rider_arms"], ["C1alpha_per_load"]),
+#: The studies the default run takes through the loop, and the candidates their diagnoses try.
+LOOP: dict[str, dict[str, list[str]]] = {
+    "control": {"effects": ["rider_lean"], "recalibrate": ["Jp2_kgm2"]},
+    "hidden_tyre_relaxation_lag": {"effects": ["tyre_relaxation_lag", "tyre_carcass_compliance"],
+                                   "recalibrate": ["steer_damping_Nms_per_rad"]},
 }
-#: The model moves a study's reduced run tries (the expected one first).
-MODEL_MOVES: dict[str, list[str]] = {"multibody_truth": ["ttw_multibody", "ttw_multibody.rigid_frame"]}
 #: The kind of the expected candidate of each verdict.
 KIND = {"add_effect": "effect", "recalibrate": "parameter", "change_model": "model"}
 
 
-#: Studies whose reduced run uses only some of the logs (indices into the study's logs): the
-#: nonlinear friction fits integrate every log with solve_ivp at every evaluation.
-REDUCED_LOGS: dict[str, tuple[int, ...]] = {"hidden_steering_coulomb_friction": (1, 2, 3)}
-
-
-def test_every_study_is_shipped_and_has_a_reduced_form():
-    assert set(SHIPPED) == set(STUDIES) == set(RIVALS)
-    kinds = {load_study_meta(n)["expected_verdict"] for n in SHIPPED}
-    assert kinds == {"adequate", "recalibrate", "add_effect", "change_model"}
-    # the recalibration studies whose truth is only a wrong inertia or tyre stiffness
-    assert load_study_meta("roll_inertia_mismatch")["expected_candidate"] == "Jx_kgm2"
-    assert load_study_meta("front_cornering_stiffness_mismatch")["expected_candidate"] == "C1alpha_per_load"
-
-
-def _reduced_request(name: str, meta: dict) -> dict:
-    effects, recal = RIVALS[name]
-    effects, recal = list(effects), list(recal)
-    expected = meta["expected_candidate"]
-    if name in MODEL_MOVES:
-        return {"effects": effects, "recalibrate": recal, "models": MODEL_MOVES[name]}
-    if expected is not None:
-        (effects if meta["expected_verdict"] == "add_effect" else recal).insert(0, expected)
-    return {"effects": effects, "recalibrate": recal}
+def _full_request(meta: dict) -> dict:
+    """The full diagnosis: the service's defaults (every applicable effect, every declared parameter). Model
+    moves are tried only when asked for: a study that calls for one asks for every move that applies (null)."""
+    return {"models": None} if meta["expected_verdict"] == "change_model" else {}
 
 
 def _run(client, name: str, reduced: bool) -> None:
     meta = load_study_meta(name)
-    vid, log_ids = _upload_study(client, name)
-    body = {"vehicle_id": vid}
-    if reduced:
-        body.update(_reduced_request(name, meta))
-        if name in REDUCED_LOGS:
-            body["log_ids"] = [log_ids[i] for i in REDUCED_LOGS[name]]
+    vid, _ = _upload_study(client, name)
+    body = {"vehicle_id": vid, **(LOOP[name] if reduced else _full_request(meta))}
     r = client.post(f"{API}/diagnoses", json=body)
     assert r.status_code == 202, r.text
     job = wait_for_job(client, r.json()["status_url"], timeout_s=600)
@@ -120,7 +82,7 @@ def _run(client, name: str, reduced: bool) -> None:
     assert errors[1] < 1.3 * floor, (errors, floor)   # down to the noise level
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", sorted(LOOP))
 def test_study_end_to_end_reduced(client, name):
     _run(client, name, reduced=True)
 
