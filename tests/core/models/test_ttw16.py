@@ -155,7 +155,8 @@ def test_fig13_labels_found_and_continuous(preset):
 
 @pytest.mark.slow
 def test_generated_module_is_reproducible():
-    """``python tools/derive_ttw16.py --check`` re-derives (about 10 minutes) and compares."""
+    """``python tools/derive_ttw16.py --check`` re-derives (210 s of CPU, 260 s on the loaded machine, 2026-12-15)
+    and compares."""
     import subprocess
     import sys
     from pathlib import Path
@@ -163,6 +164,25 @@ def test_generated_module_is_reproducible():
     root = Path(__file__).resolve().parents[3]
     run = subprocess.run([sys.executable, "tools/derive_ttw16.py", "--check"], cwd=root, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr[-2000:]
+
+
+def test_generator_reproduces_the_bicycle_part_of_the_committed_module():
+    """The smaller version of the regeneration check above (about 8 s instead of about 4 minutes): the Meijaard
+    bicycle, assembled by tools/derive_ttw16.py from the same building blocks as the TTW (rigid bodies, the
+    rolling wheel with its round tyre and tyre axes, the rear-body frames), derived by the same Kane pass and
+    linearisation and emitted by the same code, equals the committed module's header and bicycle part."""
+    import importlib.util
+    from pathlib import Path
+
+    pytest.importorskip("sympy")
+    root = Path(__file__).resolve().parents[3]
+    spec = importlib.util.spec_from_file_location("derive_ttw16", root / "tools" / "derive_ttw16.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    head, bicycle = tool.emit({"bicycle": tool.derive(tool.build_bicycle())}).split("BICYCLE_INFO", 1)
+    committed = tool.TARGET.read_text()
+    assert committed.startswith(head) and "TTW_INFO" in committed
+    assert committed.endswith("BICYCLE_INFO" + bicycle)
 
 
 #: Grids of the speed sweep (km/h): the labels must not depend on them (issue 15)

@@ -8,8 +8,9 @@ import pytest
 from ttw_core.validation import studies as S
 
 
-#: Studies whose truth is integrated by Radau on the nonlinear multibody model (about 20 s a log):
-#: the default run regenerates their first log only, the slow set all of them.
+#: Studies whose truth is integrated by Radau on the nonlinear multibody model (about 20 s of CPU a log): the slow
+#: set regenerates them; the default run checks their truth path on a short record
+#: (test_multibody_truth_is_the_nonlinear_multibody_model).
 SLOW_TRUTHS = {"multibody_truth"}
 
 
