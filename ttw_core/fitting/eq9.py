@@ -102,7 +102,7 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
         BIC's choice among the valid fits of each K) or ``"all_valid"`` (the largest R
         whose fit is valid: real terms as nuisance terms, the default of
         :func:`fit_log`, because a vehicle's real roots are in a track log's response;
-        :func:`~ttw_core.fitting.order.representatives` gives the evidence).
+        :func:`~ttw_core.fitting.order.with_real_terms` gives the evidence).
     quantisation_correction : when True (default), channels whose readings lie on a
         uniform grid (an ADC) with noise below one step are refitted on the readings
         less their mean quantisation bias (:func:`_debias_quantisation`,

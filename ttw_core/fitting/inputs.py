@@ -12,6 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..io.logs import SIGNALS, LogFormatError, TrackLog
+from .order import REAL_TERM_RULES
 from .window import decay_window
 
 __all__ = ["fit_inputs", "resolve_window", "dropout_note", "check_options", "Coarse", "block_average",
@@ -36,7 +37,7 @@ def check_options(n_modes, n_real, baseline, max_modes, max_real, noise_model, l
         raise ValueError(f"max_real must be an integer >= 0, got {max_real!r}")
     if noise_model not in ("ar", "white"):
         raise ValueError(f"noise_model must be 'ar' or 'white', got {noise_model!r}")
-    if real_terms not in ("bic", "all_valid"):
+    if real_terms not in REAL_TERM_RULES:
         raise ValueError(f"real_terms must be 'bic' or 'all_valid', got {real_terms!r}")
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")

@@ -117,41 +117,13 @@ def fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, au
     return best
 
 
-def representatives(done, real_terms: str = "bic") -> dict[int, tuple[int, int]]:
-    """K -> the valid (K, R) that stands for K in the choice over K.
-
-    ``"bic"``: the lowest-BIC R. ``"all_valid"``: the largest R whose fit is valid
-    (ties by BIC), i.e. real terms treated as nuisance terms: on a track log the
-    vehicle's real roots (the capsize root and a fast one) are in the response
-    whether or not the BIC would pay for them, and leaving out a real root that is
-    there biases the modes that overlap it in time, while keeping one that is
-    barely there only widens the standard errors, which include it. Measured on
-    the realistic generator (``ttw_ct29`` at 70 km/h, AR(1) noise, 40 logs): BIC
-    chose R = 0 on 38 of 40 logs although the truth has roots at -31.1 and
-    +0.10 1/s; the wobble decay rate's mean z-score was -1.28 to -1.43 and the
-    weave frequency's -0.70; with every valid real term kept, -0.17 and +0.08.
-    """
-    if real_terms not in REAL_TERM_RULES:
-        raise ValueError(f"real_terms must be one of {REAL_TERM_RULES}, got {real_terms!r}")
+def representatives(done) -> dict[int, tuple[int, int]]:
+    """K -> the valid (K, R) with the lowest BIC: the fit that stands for K in the choice over K."""
     reps: dict[int, tuple[int, int]] = {}
     for key, c in done.items():
-        if c.reason:
-            continue
-        cur = reps.get(key[0])
-        if cur is None:
-            reps[key[0]] = key
-            continue
-        if real_terms == "all_valid":
-            better = key[1] > cur[1] or (key[1] == cur[1] and c.bic < done[cur].bic)
-        else:
-            better = c.bic < done[cur].bic
-        if better:
+        if not c.reason and (key[0] not in reps or c.bic < done[reps[key[0]]].bic):
             reps[key[0]] = key
     return reps
-
-
-def _lowest(done, keys):
-    return min((done[k].bic, k) for k in keys)[1]
 
 
 def with_real_terms(done, key, real_terms: str, Yw=None, mask=None, dt=None):
@@ -160,7 +132,15 @@ def with_real_terms(done, key, real_terms: str, Yw=None, mask=None, dt=None):
     ``"bic"``: ``key`` itself. ``"all_valid"``: the valid fit of the same K with the
     most real terms (at least ``key``'s) that, when the record the candidates were
     fitted on is given, leaves no more modes unshown than ``key``; ``key`` when none
-    does. A term's own amplitude/SE does not decide: on the prewhitened records of
+    does: real terms as nuisance terms. On a track log the vehicle's real roots (the
+    capsize root and a fast one) are in the response whether or not the BIC would pay
+    for them; leaving out one that is there biases the modes that overlap it in time,
+    while keeping one that is barely there only widens the standard errors, which
+    include it. Measured on the realistic generator (``ttw_ct29`` at 70 km/h, AR(1)
+    noise, 40 logs): the BIC chose R = 0 on 39 of 40 logs although the truth has roots
+    at -31.1 and +0.10 1/s; the mean z-scores of the wobble decay rate and the weave
+    frequency were -1.43 and -0.70, with every valid real term kept -0.70 and -0.01.
+    A term's own amplitude/SE does not decide: on the prewhitened records of
     ``ttw_ct29`` at 70 km/h the fast root (fitted at 33.5 1/s, truth 31.1) had
     0.17-0.48, no more than the terms that stood for nothing, and a rule keeping
     only terms above 1 SE brought the bias back (mean z of the wobble decay rate

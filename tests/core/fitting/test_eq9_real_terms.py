@@ -28,13 +28,12 @@ def test_representatives_pick_the_lowest_bic_or_the_most_valid_real_terms():
             (2, 0): _cand(2, 0, 5.0), (2, 1): _cand(2, 1, 6.0), (2, 2): _cand(2, 2, 7.0),
             (3, 0): _cand(3, 0, 1.0, "a mode collapsed")}
     assert representatives(done) == {1: (1, 0), 2: (2, 0)}
-    assert representatives(done, "all_valid") == {1: (1, 1), 2: (2, 2)}
     # The K is the caller's; only R changes; an invalid fit is never taken.
     assert with_real_terms(done, (2, 0), "all_valid") == (2, 2)
     assert with_real_terms(done, (1, 0), "all_valid") == (1, 1)
     assert with_real_terms(done, (2, 0), "bic") == (2, 0)
     with pytest.raises(ValueError, match="real_terms"):
-        representatives(done, "most")
+        with_real_terms(done, (2, 0), "most")
 
 
 def test_unknown_real_terms_rule_is_refused_by_name():
