@@ -18,7 +18,7 @@ import numpy as np
 
 from ttw_core.models.sharp71 import Sharp71Equivalent
 from ttw_core.models.ttw16 import TTWMultibody, static_equilibrium
-from ttw_core.models.ttw16_bicycle import bicycle_system, whipple_roots
+from ttw_core.models.ttw16_bicycle import bicycle_system, whipple_critical_speeds, whipple_roots
 from ttw_core.models.ttw16_labels import track_modes
 from ttw_core.params.presets import get_preset, presets_of
 from ttw_core.simulation import HalfSinePulse, simulate
@@ -146,24 +146,13 @@ def bicycle_table():
     print("### Bicycle limit (the same blocks as Meijaard 2007's benchmark; knife-edge, camber-free tyres)\n")
     print("| stiffness scale | slip stiffness per load 1/rad | radial N/m | max root error 1/s (v = 2, 3, 5, 6, 8 m/s) | v_weave m/s | v_capsize m/s |")
     print("|---|---|---|---|---|---|")
-    from scipy.optimize import brentq
     speeds = (2.0, 3.0, 5.0, 6.0, 8.0)
     for S in (10.0, 100.0, 1000.0, 10000.0):
         sysb = bicycle_system(ref.TABLE1, S)
         roots = whipple_roots(sysb, speeds)
         err = max(float(np.max(np.abs(r - np.sort_complex(np.array(ref.TABLE2_EIGENVALUES[v]))))) for v, r in zip(speeds, roots))
 
-        def wre(v):
-            r = whipple_roots(sysb, [v])[0]
-            return float(r[np.argmax(r.imag)].real)
-
-        def cap(v):
-            r = whipple_roots(sysb, [v])[0]
-            re = r[np.abs(r.imag) < 1e-9].real
-            return float(re[np.argmin(np.abs(re))])
-
-        vw = brentq(wre, 4.0, 4.6, xtol=1e-12)
-        vc = brentq(cap, 5.5, 6.5, xtol=1e-12)
+        vw, vc = whipple_critical_speeds(sysb)
         print(f"| {S:g} | {10 * S:g} | {1e5 * S:.0e} | {err:.2e} | {vw:.5f} | {vc:.5f} |")
     print(f"| Meijaard 2007 | | | | {ref.V_WEAVE:.5f} | {ref.V_CAPSIZE:.5f} |\n")
 

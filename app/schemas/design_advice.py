@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import datetime as dt
-from typing import Literal
-
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .analyses import SpeedKmh, SpeedRange, VehicleSpec
 from .common import RequestModel
-from .jobs import JobState
+from .jobs import JobMadeItem
 from .parameter_studies import ModeLabel, ParameterName
 
 
@@ -85,12 +82,5 @@ class DesignAdviceOut(BaseModel):
     cached: bool
 
 
-class DesignAdviceItem(BaseModel):
-    id: str
-    job_id: str
-    state: JobState
-    progress: float
-    model: str
-    vehicle_id: int | None
-    created_at: dt.datetime
-    finished_at: dt.datetime | None
+class DesignAdviceItem(JobMadeItem):
+    """A design advice in the list (GET the id for the result)."""

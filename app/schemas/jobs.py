@@ -25,6 +25,20 @@ class JobAccepted(BaseModel):
         "status_url": "/api/v1/jobs/4f0c2a8e9b3d4c1fa2e6b7c8d9e0f1a2"}]})
 
 
+class JobMadeItem(BaseModel):
+    """A job-made resource in its list (parameter studies, design advice): its content key, its job's state and
+    the request's summary; GET the id for the result."""
+
+    id: str = Field(description="Content key: SHA-256 of the canonical request (64 hex)")
+    job_id: str
+    state: JobState
+    progress: float
+    model: str
+    vehicle_id: int | None
+    created_at: dt.datetime
+    finished_at: dt.datetime | None
+
+
 class JobError(BaseModel):
     status_code: int = Field(description="The HTTP status the request would have had if run synchronously")
     detail: Any

@@ -6,14 +6,13 @@ it: ``castor_trail_m``, ``steer_damping_Nms_per_rad``), as everywhere parameters
 
 from __future__ import annotations
 
-import datetime as dt
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .analyses import SpeedKmh, SpeedRange, VehicleSpec
 from .common import RequestModel
-from .jobs import JobState
+from .jobs import JobMadeItem
 
 ParameterName = Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[A-Za-z0-9_.]+$",
                                      description="A field of the vehicle's parameter class (dotted for a nested set)")]
@@ -201,15 +200,7 @@ class ParameterStudyOut(BaseModel):
     cached: bool
 
 
-class ParameterStudyItem(BaseModel):
-    """A study in the list: its id, its job, state and request summary (GET the id for the result)."""
+class ParameterStudyItem(JobMadeItem):
+    """A study in the list (GET the id for the result)."""
 
-    id: str
-    job_id: str
     kind: str
-    state: JobState
-    progress: float
-    model: str
-    vehicle_id: int | None
-    created_at: dt.datetime
-    finished_at: dt.datetime | None

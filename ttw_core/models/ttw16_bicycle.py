@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Mapping
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .ttw16_assembly import Elements, MultibodySystem, TyreSet
 
@@ -74,3 +75,21 @@ def whipple_roots(system: MultibodySystem, speeds_mps, limit_per_s: float = 40.0
         keep = row[(np.abs(row) > 1e-6) & (np.abs(row) < limit_per_s)]
         out.append(np.sort_complex(keep))
     return out
+
+
+def whipple_critical_speeds(system: MultibodySystem, *, weave_bracket_mps=(4.0, 4.6),
+                            capsize_bracket_mps=(5.5, 6.5), xtol: float = 1e-12) -> tuple[float, float]:
+    """(weave, capsize) critical speeds [m/s] of the bicycle: where the weave pair's real part and the real root
+    nearest zero (the capsize root) cross zero, by Brent's method inside the brackets (Meijaard 2007 Sect. 5:
+    4.292 and 6.024 m/s for the benchmark)."""
+    def weave_real_part(v):
+        r = whipple_roots(system, [v])[0]
+        return float(r[np.argmax(r.imag)].real)
+
+    def capsize_root(v):
+        r = whipple_roots(system, [v])[0]
+        real = r[np.abs(r.imag) < 1e-9].real
+        return float(real[np.argmin(np.abs(real))])
+
+    return (brentq(weave_real_part, *weave_bracket_mps, xtol=xtol),
+            brentq(capsize_root, *capsize_bracket_mps, xtol=xtol))

@@ -27,7 +27,9 @@ function fillPicker() {
 }
 
 function showLabel() {
-  $("#vehicle-label").textContent = label();
+  const node = $("#vehicle-label");
+  node.textContent = label();
+  node.dataset.selection = selectionValue(state.selection) || "";   // what it shows, once loaded (tests wait on it)
 }
 
 let active = null;

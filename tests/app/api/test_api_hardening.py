@@ -5,12 +5,10 @@ cache rows deleted with their sources, plausibility warnings on vehicles."""
 from __future__ import annotations
 
 import io
-import json
 import struct
 import zlib
 
 import numpy as np
-import pytest
 import scipy.io as sio
 from sqlalchemy import text
 

@@ -190,8 +190,9 @@ class Dashboard:
                                arg=value)
         if page.eval_on_selector("#vehicle-select", "s => s.value") != value:
             page.select_option("#vehicle-select", value)
+        # The label shows the selection once its vehicle is loaded (data-selection), not the previous one's name.
         page.wait_for_function("v => document.querySelector('#vehicle-select').value === v && "
-                               "document.querySelector('#vehicle-label').textContent.length > 0", arg=value)
+                               "document.querySelector('#vehicle-label').dataset.selection === v", arg=value)
 
     def go(self, view: str) -> None:
         self.page.click(f"#tabs a[data-view='{view}']")

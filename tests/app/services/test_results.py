@@ -1,9 +1,5 @@
 """app.services.results: the store of answers, and the byte-level fast path of a stored answer."""
 
-import json
-
-import pytest
-
 from app.services.results import ResultStore
 
 

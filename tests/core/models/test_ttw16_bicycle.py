@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 import meijaard2007_reference as ref  # beside this file, as in test_sharp71.py
 
-from ttw_core.models.ttw16_bicycle import bicycle_system, whipple_roots
+from ttw_core.models.ttw16_bicycle import bicycle_system, whipple_critical_speeds, whipple_roots
 
 
 
@@ -47,18 +46,6 @@ def test_converges_to_table2_at_first_order(errors):
 
 
 def test_critical_speeds():
-    system = bicycle_system(ref.TABLE1, 10000.0)
-
-    def weave_re(v):
-        r = whipple_roots(system, [v])[0]
-        return float(r[np.argmax(r.imag)].real)
-
-    def capsize(v):
-        r = whipple_roots(system, [v])[0]
-        real = r[np.abs(r.imag) < 1e-9].real
-        return float(real[np.argmin(np.abs(real))])
-
-    vw = brentq(weave_re, 4.0, 4.6, xtol=1e-10)
-    vc = brentq(capsize, 5.5, 6.5, xtol=1e-10)
+    vw, vc = whipple_critical_speeds(bicycle_system(ref.TABLE1, 10000.0), xtol=1e-10)
     assert abs(vw - ref.V_WEAVE) < 2e-3, vw
     assert abs(vc - ref.V_CAPSIZE) < 2e-3, vc

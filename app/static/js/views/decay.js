@@ -1,24 +1,11 @@
 // Decay rate vs speed (paper Fig. 16): POST /analyses/decay-rate; critical speeds marked, the speed
 // bands where every (non-neutral) mode is stable shaded.
 
-import { $, clearErrors, download, el, fmt, message, num, table, toCsv } from "../ui.js";
-import { bus, state, vehicleStamp } from "../state.js";
+import { $, el, fmt, num, table } from "../ui.js";
 import { DASHES, axis, draw, isNeutral, layout, modeColour, modeName } from "../plots.js";
-import { fillOverlays, runSweeps, speedRange, sweepError, sweepSpecs } from "./sweep.js";
+import { sweepView } from "./sweep.js";
 
 const plot = $("#dr-plot");
-const formNode = $("#dr-form");
-const box = $("#dr-msg");
-let last = null;
-let drawnKey = null;
-
-function key() {
-  try {
-    return JSON.stringify([vehicleStamp(), sweepSpecs($("#dr-overlays"), null).map((s) => s.body), speedRange("dr")]);
-  } catch (err) {
-    return null;
-  }
-}
 
 function interp(xs, ys, x) {
   if (x <= xs[0]) return ys[0];
@@ -107,43 +94,12 @@ function render(results) {
   $("#dr-csv").disabled = false;
 }
 
-async function run() {
-  clearErrors(formNode);
-  message(box, "");
-  const k = key();
-  try {
-    const results = await runSweeps("/analyses/decay-rate", sweepSpecs($("#dr-overlays"), null), speedRange("dr"), $("#dr-progress"));
-    last = { key: k, results };
-    drawnKey = k;
-    render(results);
-  } catch (err) {
-    sweepError(err, formNode, box);
-  }
-}
-
-function csv() {
-  const header = ["vehicle", "model", "mode", "speed_kmh", "real_part_per_s"];
-  const rows = [];
-  for (const { spec, result } of last.results) {
-    for (const m of result.modes) m.real_part_per_s.forEach((re, k) => rows.push([spec.name, result.model, m.label, result.speeds_kmh[k], re]));
-  }
-  download("decay-rate.csv", toCsv(header, rows));
-}
-
-export default {
-  id: "decay-rate",
-  init() {
-    formNode.addEventListener("submit", (e) => { e.preventDefault(); run(); });
-    $("#dr-neutral").addEventListener("change", () => last && render(last.results));
-    $("#dr-remin").addEventListener("change", () => last && render(last.results));
-    $("#dr-csv").addEventListener("click", csv);
-    const refill = () => fillOverlays($("#dr-overlays"));
-    bus.addEventListener("catalog", refill);
-    bus.addEventListener("vehicle", refill);
-    refill();
+export default sweepView({
+  id: "decay-rate", prefix: "dr", path: "/analyses/decay-rate", trails: false, render,
+  csv: {
+    file: "decay-rate.csv",
+    header: ["vehicle", "model", "mode", "speed_kmh", "real_part_per_s"],
+    rows: (results) => results.flatMap(({ spec, result }) => result.modes.flatMap((m) => m.real_part_per_s.map(
+      (re, k) => [spec.name, result.model, m.label, result.speeds_kmh[k], re]))),
   },
-  show() {
-    if (state.selection && drawnKey !== key()) return run();
-    return null;
-  },
-};
+});

@@ -1,23 +1,11 @@
 // Root locus (paper Figs 13-14): POST /analyses/root-locus for the vehicle and each overlay.
 
-import { $, clearErrors, download, el, fmt, message, num, table, toCsv } from "../ui.js";
-import { bus, state, vehicleStamp } from "../state.js";
+import { $, el, fmt, message, num, table } from "../ui.js";
 import { SYMBOLS, DASHES, draw, modeColour, modeName, rootLocusLayout, rootLocusTraces } from "../plots.js";
-import { fillOverlays, runSweeps, speedRange, sweepError, sweepSpecs } from "./sweep.js";
+import { sweepView } from "./sweep.js";
 
 const plot = $("#rl-plot");
-const formNode = $("#rl-form");
 const box = $("#rl-msg");
-let last = null;      // {key, results}
-let drawnKey = null;
-
-function key() {
-  try {
-    return JSON.stringify([vehicleStamp(), sweepSpecs($("#rl-overlays"), $("#rl-trails")).map((s) => s.body), speedRange("rl")]);
-  } catch (err) {
-    return null;
-  }
-}
 
 function render(results) {
   const showNeutral = $("#rl-neutral").checked;
@@ -53,53 +41,13 @@ function render(results) {
   $("#rl-csv").disabled = false;
 }
 
-async function run() {
-  clearErrors(formNode);
-  message(box, "");
-  let specs;
-  try {
-    specs = sweepSpecs($("#rl-overlays"), $("#rl-trails"));
-  } catch (err) {
-    message(box, "error", err.message);
-    return;
-  }
-  const k = key();
-  try {
-    const results = await runSweeps("/analyses/root-locus", specs, speedRange("rl"), $("#rl-progress"));
-    last = { key: k, results };
-    drawnKey = k;
-    render(results);
-  } catch (err) {
-    sweepError(err, formNode, box);
-  }
-}
-
-function csv() {
-  const header = ["vehicle", "model", "mode", "speed_kmh", "re_per_s", "im_per_s", "frequency_hz", "damping_ratio"];
-  const rows = [];
-  for (const { spec, result } of last.results) {
-    for (const m of result.modes) {
-      m.eigenvalues.forEach((z, k) => rows.push([spec.name, result.model, m.label, result.speeds_kmh[k], z.re, z.im,
-                                                 m.frequency_hz[k], m.damping_ratio[k]]));
-    }
-  }
-  download("root-locus.csv", toCsv(header, rows));
-}
-
-export default {
-  id: "root-locus",
-  init() {
-    formNode.addEventListener("submit", (e) => { e.preventDefault(); run(); });
-    $("#rl-neutral").addEventListener("change", () => last && render(last.results));
-    $("#rl-remin").addEventListener("change", () => last && render(last.results));
-    $("#rl-csv").addEventListener("click", csv);
-    const refill = () => fillOverlays($("#rl-overlays"));
-    bus.addEventListener("catalog", refill);
-    bus.addEventListener("vehicle", refill);
-    refill();
+export default sweepView({
+  id: "root-locus", prefix: "rl", path: "/analyses/root-locus", trails: true, render,
+  csv: {
+    file: "root-locus.csv",
+    header: ["vehicle", "model", "mode", "speed_kmh", "re_per_s", "im_per_s", "frequency_hz", "damping_ratio"],
+    rows: (results) => results.flatMap(({ spec, result }) => result.modes.flatMap((m) => m.eigenvalues.map(
+      (z, k) => [spec.name, result.model, m.label, result.speeds_kmh[k], z.re, z.im, m.frequency_hz[k],
+                 m.damping_ratio[k]]))),
   },
-  show() {
-    if (state.selection && drawnKey !== key()) return run();
-    return null;
-  },
-};
+});

@@ -1,8 +1,8 @@
 // Shared by the root-locus and decay-rate views: speed range, overlays, running one sweep per vehicle.
 
 import { ApiError, post } from "../api.js";
-import { $, clearErrors, el, message, num, numberList, placeErrors, progressBar } from "../ui.js";
-import { label, nameOf, selectionValue, specBody, state } from "../state.js";
+import { $, clearErrors, download, el, message, num, numberList, placeErrors, progressBar, toCsv } from "../ui.js";
+import { bus, label, nameOf, selectionValue, specBody, state, vehicleStamp } from "../state.js";
 import { showParameterErrors } from "./vehicle.js";
 
 export function speedRange(prefix) {
@@ -86,4 +86,67 @@ export function sweepError(err, formNode, box) {
   if (left.length) lines.push(`${spec.name || "request"}: ${ApiError.text(422, left)}`);
   if (own.length > left.length) lines.push("See the marked fields.");
   message(box, "error", lines.join("\n"));
+}
+
+/**
+ * The view object of a sweep view (root locus, decay rate): its form runs one sweep per vehicle at `path`, the
+ * neutral and "Re axis from" controls redraw, the CSV button downloads `csv.rows(results)` under `csv.header`,
+ * and showing the view reruns the sweep when the vehicle, overlays or speeds changed since it was drawn.
+ * Elements are found by `prefix` (`#<prefix>-form`, `-msg`, `-overlays`, `-trails` when `trails`, `-progress`,
+ * `-neutral`, `-remin`, `-csv`); `render(results)` draws.
+ */
+export function sweepView({ id, prefix, path, trails, render, csv }) {
+  const node = (name) => $(`#${prefix}-${name}`);
+  const formNode = node("form");
+  const box = node("msg");
+  const specsNow = () => sweepSpecs(node("overlays"), trails ? node("trails") : null);
+  let last = null;      // {key, results}
+  let drawnKey = null;
+
+  function key() {
+    try {
+      return JSON.stringify([vehicleStamp(), specsNow().map((s) => s.body), speedRange(prefix)]);
+    } catch (err) {
+      return null;
+    }
+  }
+
+  async function run() {
+    clearErrors(formNode);
+    message(box, "");
+    let specs;
+    try {
+      specs = specsNow();
+    } catch (err) {
+      message(box, "error", err.message);
+      return;
+    }
+    const k = key();
+    try {
+      const results = await runSweeps(path, specs, speedRange(prefix), node("progress"));
+      last = { key: k, results };
+      drawnKey = k;
+      render(results);
+    } catch (err) {
+      sweepError(err, formNode, box);
+    }
+  }
+
+  return {
+    id,
+    init() {
+      formNode.addEventListener("submit", (e) => { e.preventDefault(); run(); });
+      node("neutral").addEventListener("change", () => last && render(last.results));
+      node("remin").addEventListener("change", () => last && render(last.results));
+      node("csv").addEventListener("click", () => download(csv.file, toCsv(csv.header, csv.rows(last.results))));
+      const refill = () => fillOverlays(node("overlays"));
+      bus.addEventListener("catalog", refill);
+      bus.addEventListener("vehicle", refill);
+      refill();
+    },
+    show() {
+      if (state.selection && drawnKey !== key()) return run();
+      return null;
+    },
+  };
 }

@@ -73,7 +73,7 @@ def test_report_of_a_vehicle_without_comparisons(client):
     vid = client.post(f"{API}/vehicles", json={"name": "Dreirad Größe 試験 \"1\"", "preset": "ttw_ct15"}).json()["id"]
     r = client.get(f"{API}/vehicles/{vid}/report")
     assert r.status_code == 200
-    assert r.headers["content-disposition"] == f'inline; filename="ttw-report-Dreirad_Gr__e_____1_-v1.html"'
+    assert r.headers["content-disposition"] == 'inline; filename="ttw-report-Dreirad_Gr__e_____1_-v1.html"'
     assert "Dreirad Größe 試験" in r.text
     assert "No comparison yet." in r.text and "No diagnosis yet." in r.text
     assert _data(r.text, "report-figures") == {}

@@ -4,8 +4,6 @@ test_api_validation_studies.py."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from helpers import API, assert_422_at, wait_for_job
