@@ -106,9 +106,9 @@ def _realistic_coverage(n_seeds: int, noise: str, seed0: int = 0):
 
 @pytest.mark.parametrize("noise", ["white", "ar1"])
 def test_realistic_logs_95_percent_intervals_small(noise):
-    """Default run: 25 logs; every interval must cover the truth on at least 15 (plain least-squares errors on
+    """Default run: 15 logs; every interval must cover the truth on at least 9 (plain least-squares errors on
     AR(1) noise covered 34-38 %; the measured coverage over 200 logs is in the slow test)."""
-    cover = _realistic_coverage(25, noise, seed0=500)
+    cover = _realistic_coverage(15, noise, seed0=500)
     assert np.all(cover >= 0.6), cover
 
 

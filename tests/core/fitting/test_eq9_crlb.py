@@ -93,9 +93,11 @@ def test_whiteness_false_alarm_rate(study):
     assert white.mean() >= 0.95
 
 
-def test_order_selection_picks_two_modes():
+@pytest.mark.parametrize("n_seeds", [20, pytest.param(40, marks=pytest.mark.slow)], ids=["20_seeds", "40_seeds"])
+def test_order_selection_picks_two_modes(n_seeds):
+    """BIC picks K = 2 on >= 95 % of the records (40 seeds in the slow set; 20 in the default run)."""
     ks = []
-    for seed in range(40):
+    for seed in range(n_seeds):
         y = CLEAN + NOISE * np.random.default_rng(10_000 + seed).standard_normal(T.size)
         fit = fit_decay(y, time_s=T)
         ks.append(fit.n_modes)

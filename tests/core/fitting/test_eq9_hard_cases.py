@@ -27,6 +27,13 @@ def noisy(modes, t, seed, sd, offset=0.0, drift=0.0):
     return modal_signal(modes, t, offset, drift) + sd * np.random.default_rng(seed).standard_normal(t.size)
 
 
+def seed_counts(default: int, full: int):
+    """Parametrise a Monte-Carlo test by its number of seeds: ``default`` in the default run, ``full`` (the
+    criterion as its docstring states it) in the slow set."""
+    return pytest.mark.parametrize("n_seeds", [default, pytest.param(full, marks=pytest.mark.slow)],
+                                   ids=[f"{default}_seeds", f"{full}_seeds"])
+
+
 def success_rate(flags):
     flags = np.asarray(flags, dtype=bool)
     return flags.mean()
@@ -49,13 +56,15 @@ def test_two_modes_ten_percent_apart():
     assert np.all(ratio < 1.6), ratio
 
 
-def test_two_close_modes_order_chosen_automatically():
-    """Criterion: K = 2 chosen and both matched in >= 90 % of 20 seeds (a merged single mode is the failure)."""
+@seed_counts(10, 20)
+def test_two_close_modes_order_chosen_automatically(n_seeds):
+    """Criterion: K = 2 chosen and both matched in >= 90 % of 20 seeds (a merged single mode is the failure);
+    the default run, 10 seeds."""
     modes = [WEAVE, CLOSE]
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T5, sd, nb=1)
     ok = []
-    for seed in range(100, 120):
+    for seed in range(100, 100 + n_seeds):
         fit = fit_decay(noisy(modes, T5, seed, sd), time_s=T5)
         ok.append(fit.n_modes == 2 and matches(modes, fit.modes, bound))
     assert success_rate(ok) >= 0.9
@@ -131,13 +140,15 @@ def test_impulse_inside_the_record_with_the_automatic_window():
     assert success_rate(ok) >= 0.95
 
 
+@seed_counts(8, 20)
 @pytest.mark.parametrize("modes", [[WEAVE], [WEAVE, WOBBLE], [WEAVE, THIRD, WOBBLE]], ids=["1", "2", "3"])
-def test_unknown_order_is_chosen(modes):
-    """Criterion: the true K (1, 2 or 3) chosen by BIC and every mode matched in >= 95 % of 20 seeds."""
+def test_unknown_order_is_chosen(modes, n_seeds):
+    """Criterion: the true K (1, 2 or 3) chosen by BIC and every mode matched in >= 95 % of 20 seeds; the
+    default run, 8 seeds (all of them)."""
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T5, sd, nb=1)
     ok = []
-    for seed in range(20):
+    for seed in range(n_seeds):
         fit = fit_decay(noisy(modes, T5, 300 + seed, sd), time_s=T5)
         ok.append(fit.n_modes == len(modes) and matches(modes, fit.modes, bound))
     assert success_rate(ok) >= 0.95
@@ -167,13 +178,14 @@ def test_short_record_says_not_resolved():
     assert success_rate(fast_ok) >= 0.95
 
 
-def test_short_record_with_automatic_order_reports_no_wrong_number():
+@seed_counts(10, 20)
+def test_short_record_with_automatic_order_reports_no_wrong_number(n_seeds):
     """Criterion: with K chosen automatically, every mode reported as resolved matches a true mode within
-    5 CRLB sd, in every one of 20 seeds."""
+    5 CRLB sd, in every one of 20 seeds (the default run: 10)."""
     modes = [WEAVE, WOBBLE]
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T_SHORT, sd, nb=1)
-    for seed in range(20):
+    for seed in range(n_seeds):
         fit = fit_decay(noisy(modes, T_SHORT, 500 + seed, sd), time_s=T_SHORT)
         for m in fit.resolved_modes:
             k = int(np.argmin([abs(m.frequency_hz - x.f_hz) for x in modes]))

@@ -99,13 +99,15 @@ def test_studies_listing_and_loading(client):
 
 def test_recalibration_loop_end_to_end(client):
     """Logs from a truth with another steering damping: compare, diagnose (job), accept,
-    and watch the error fall in the history."""
+    and watch the error fall in the history. The diagnosis tries the truth against two declared
+    parameters (every declared one, with every effect, is the slow set's full diagnosis of this study)."""
     vid, log_ids = _upload_study(client, "steer_damping_mismatch")
     cmp0 = client.post(f"{API}/comparisons", json={"vehicle_id": vid})
     assert cmp0.status_code == 201, cmp0.text
     before = cmp0.json()["total_error"]
     assert cmp0.json()["result"]["failures"]
-    r = client.post(f"{API}/diagnoses", json={"vehicle_id": vid, "effects": []})
+    request = {"vehicle_id": vid, "effects": [], "recalibrate": ["steer_damping_Nms_per_rad", "Jp1_kgm2", "Jx_kgm2"]}
+    r = client.post(f"{API}/diagnoses", json=request)
     assert r.status_code == 202, r.text
     job = wait_for_job(client, r.json()["status_url"], timeout_s=120)
     assert job["state"] == "succeeded", job
@@ -115,7 +117,7 @@ def test_recalibration_loop_end_to_end(client):
     assert best["name"] == "steer_damping_Nms_per_rad"
     assert best["values"]["steer_damping_Nms_per_rad"] == pytest.approx(11.0, abs=0.5)
     # the identical request is answered from the store
-    again = client.post(f"{API}/diagnoses", json={"vehicle_id": vid, "effects": []})
+    again = client.post(f"{API}/diagnoses", json=request)
     assert again.status_code == 200 and again.json()["cached"] is True and again.json()["id"] == diag["id"]
     assert_422_at(client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": "nope"}), "body", "candidate")
     acc = client.post(f"{API}/diagnoses/{diag['id']}/accept", json={"candidate": best["name"]})
