@@ -270,7 +270,8 @@ def _debias_quantisation(fit: Solved, Y, valid, sig, dt, names, noise_model: str
 
 
 def _channel_weights(Y: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """(C,) robust noise level of each channel (second differences), guarded against noise-free records."""
+    """(C,) robust noise level of each channel (second differences, :func:`~ttw_core.fitting.window.noise_sigma`:
+    grouped per step on an ADC's readings), guarded against noise-free records."""
     C = Y.shape[1]
     sig = np.array([noise_sigma(Y[valid, c]) for c in range(C)])
     spread = np.array([np.std(Y[valid, c]) for c in range(C)])

@@ -131,13 +131,48 @@ def _as_arrays(log_or_time, channels) -> tuple[np.ndarray, dict[str, np.ndarray]
     return t, chans
 
 
-def noise_sigma(y: np.ndarray) -> float:
-    """Robust white-noise level from second differences: MAD / 0.6745 / sqrt(6) [unit of y]."""
-    d2 = np.diff(np.asarray(y, dtype=float), 2)
+def noise_sigma(y: np.ndarray, step: float | None = None) -> float:
+    """Robust white-noise level from second differences: MAD / 0.6745 / sqrt(6) [unit of y].
+
+    On readings of an ADC (values on a uniform grid of ``step``, found by
+    :func:`~ttw_core.fitting.quantisation.detect_step` when ``step`` is None; pass
+    ``step=0`` to skip that) the second differences are whole multiples of the step,
+    so their plain MAD is a whole number of steps: this estimate could only take the
+    values 0, 0.61, 1.21, ... steps. With the realistic generator's 12-bit ADC and a
+    noise of 0.25-0.8 steps it was 0.61 steps on nearly every log and 0 on some
+    (tests/core/fitting/test_eq9_coverage.py): the window then ended where a true
+    noise of 0.3-0.4 steps was taken for 0.61 (5-sigma stop rule) or ran to the
+    record's end, and a channel with a zero level got a weight 1000 times too large
+    (:func:`~ttw_core.fitting.eq9.fit_decay`). There the MAD is instead the median of
+    grouped data: ``|d2 - median|`` counted per whole step, the median interpolated
+    linearly inside the step that holds it (the first bin is ``[0, step/2)``, the
+    others ``[k - 1/2, k + 1/2)`` steps). Simulated (slow decaying signal, Gaussian
+    noise s, 3000 samples, 50 records), against the sd of the reading error
+    ``q - mu``: s = 0.4, 0.6, 1.0, 2.0 steps gave 0.48, 0.69, 1.05, 2.02 steps
+    against 0.49, 0.66, 1.04, 2.02 (the plain MAD: 0.61, 0.61, 1.21, 1.82); below
+    about 0.3 steps the rounding error follows the signal, is no longer white, and
+    both read low (0.23 against 0.35 at s = 0.2; the plain MAD 0).
+    """
+    y = np.asarray(y, dtype=float)
+    d2 = np.diff(y, 2)
     d2 = d2[np.isfinite(d2)]
     if d2.size == 0:
         return 0.0
-    return float(np.median(np.abs(d2 - np.median(d2))) / 0.6745 / math.sqrt(6.0))
+    if step is None:
+        from .quantisation import detect_step
+        qz = detect_step(y)
+        step = qz.step if qz is not None else 0.0
+    if not step > 0.0:
+        return float(np.median(np.abs(d2 - np.median(d2))) / 0.6745 / math.sqrt(6.0))
+    k = np.round(d2 / step)
+    dev = np.abs(k - np.round(np.median(k))).astype(np.int64)
+    frac = np.bincount(dev) / dev.size
+    cum = np.cumsum(frac)
+    j = int(np.searchsorted(cum, 0.5))
+    below = float(cum[j - 1]) if j else 0.0
+    lo, width = (0.0, 0.5) if j == 0 else (j - 0.5, 1.0)
+    mad = lo + width * (0.5 - below) / float(frac[j])
+    return float(mad * step / 0.6745 / math.sqrt(6.0))
 
 
 def _filled(y: np.ndarray) -> np.ndarray:
@@ -285,9 +320,9 @@ def decay_window(log_or_time: TrackLog | np.ndarray, channels: Mapping[str, np.n
         if seg.size < 30:
             continue
         tau = np.arange(seg.size) * dt
+        sig = noise_sigma(seg)               # on the readings (an ADC's grid is found there)
         seg = seg - np.polyval(np.polyfit(tau, seg, 1), tau)
         hp = sosfiltfilt(sos, seg)
-        sig = noise_sigma(seg)
         above = np.flatnonzero(np.abs(hp) > STOP_SIGMAS * sig)
         if above.size:
             last = max(last, i0 + int(above[-1]))

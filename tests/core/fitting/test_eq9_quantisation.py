@@ -77,3 +77,50 @@ def test_the_correction_brings_the_ct46_weave_within_tolerance():
         errors[qc] = abs(weave.decay_rate_per_s - s_true) / s_true
         assert any("quantisation" in n for n in fit.notes) == qc
     assert errors[False] > 0.2 and errors[True] < 0.2, errors
+
+
+# --- the noise level of ADC readings (ttw_core.fitting.window.noise_sigma) ---------------------------------------
+# The decay window's stop rule and the fit's channel weights use a second-difference noise level. Its plain MAD is
+# a whole number of steps on ADC readings (0, 0.61, 1.21, ... steps once divided by 0.6745 sqrt(6)). The truth here
+# is the sd of the reading error q - mu of the simulated readings themselves.
+
+def _readings(noise_steps: float, seed: int, n: int = 3000):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-3
+    mu = STEP * (6.0 * np.exp(-1.5 * t) * np.sin(2 * math.pi * 1.4 * t) + 0.4 * t + rng.uniform())
+    q = np.round((mu + rng.normal(0.0, noise_steps * STEP, n)) / STEP) * STEP
+    return q, float(np.std(q - mu))
+
+
+@pytest.mark.parametrize("noise_steps", [0.4, 0.5, 1.0, 2.0])
+def test_noise_level_of_adc_readings_is_not_a_whole_number_of_steps(noise_steps):
+    """Within 10 % of the reading error's sd on every one of 10 records (the plain MAD gave 0.61 steps at 0.4 and
+    0.5 steps, 23 % and 5 % high; 1.21 at 1.0, 16 % high; 1.82 at 2.0, 10 % low)."""
+    from ttw_core.fitting.window import noise_sigma
+
+    for seed in range(10):
+        q, sd = _readings(noise_steps, seed)
+        got = noise_sigma(q)
+        assert abs(got / sd - 1.0) < 0.10, (seed, got / STEP, sd / STEP)
+
+
+def test_noise_level_of_quiet_adc_readings_is_not_zero():
+    """At 0.25-0.3 steps of noise half the second differences are zero, and the plain MAD was 0 (the fit then
+    weighted that channel by 1e-3 of its spread). The rounding error follows the signal there, so the estimate
+    reads low, but it stays within a factor 2 of the reading error's sd."""
+    from ttw_core.fitting.window import noise_sigma
+
+    for noise_steps in (0.25, 0.3):
+        for seed in range(10):
+            q, sd = _readings(noise_steps, seed)
+            assert 0.5 * sd < noise_sigma(q) < 1.5 * sd, (noise_steps, seed, noise_sigma(q) / STEP, sd / STEP)
+
+
+def test_noise_level_of_continuous_readings_is_the_plain_mad():
+    from ttw_core.fitting.window import noise_sigma
+
+    rng = np.random.default_rng(2)
+    y = 0.01 * np.sin(np.arange(3000) * 0.01) + rng.normal(0.0, 1e-3, 3000)
+    d2 = np.diff(y, 2)
+    assert noise_sigma(y) == pytest.approx(np.median(np.abs(d2 - np.median(d2))) / 0.6745 / math.sqrt(6.0))
+    assert noise_sigma(y) == pytest.approx(1e-3, rel=0.1)
