@@ -113,14 +113,23 @@ def test_realistic_logs_95_percent_intervals_small(noise):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over "
-                                       "200 logs with every valid real term kept (real_terms='all_valid'; "
-                                       "frequency / decay rate): white weave 93 / 87.5 %, wobble 90 / 92 %; AR(1) "
-                                       "weave 90 / 89 %, wobble 93 / 85.5 %. With the BIC's real terms: white "
-                                       "88 / 84.5, 91.5 / 91 %; AR(1) 79.5 / 85.5, 90.5 / 70 % (a bias from the "
-                                       "omitted fast real root, test_eq9_real_terms.py). The white-noise errors "
-                                       "miss the ADC's rounding (unquantised, 60 logs: z-score sd 0.91-1.06)")
-@pytest.mark.parametrize("noise", ["white", "ar1"])
+@pytest.mark.parametrize("noise", [
+    # Measured 2026-12-15 over 200 logs (frequency / decay rate): weave 94.5 / 93.5 %, wobble 90.5 / 93.5 %. Before
+    # the ADC-aware noise level (ttw_core.fitting.window.noise_sigma) 93 / 87.5 %, 90 / 92 %: the plain MAD of the
+    # second differences was a whole number of steps (0.61 on most logs, 0 on some), which cut windows short and
+    # gave a channel 1000 times its weight in the order search; unquantised (60 logs) the z-score sd was 0.88-1.15.
+    "white",
+    pytest.param("ar1", marks=pytest.mark.xfail(
+        strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over 200 logs "
+                            "with every valid real term kept (real_terms='all_valid'; frequency / decay rate): "
+                            "weave 88.5 / 89.5 %, wobble 93.5 / 83.5 % (before the ADC-aware noise level 90 / 89, "
+                            "93 / 85.5 %). With the BIC's real terms: AR(1) 79.5 / 85.5, 90.5 / 70 % (a bias from "
+                            "the omitted fast real root, test_eq9_real_terms.py). Not the ADC: unquantised (60 "
+                            "logs) the wobble decay rate's z-scores have mean -0.50 and sd 1.37. On 28 of 60 "
+                            "quantised logs R < 2 is reported (wobble decay rate mean z -1.08): the (K, 2) fit "
+                            "did not converge (10; the failures looked at had two real terms coalescing), had "
+                            "coinciding real terms (4) or was not valid on the record (14)")),
+])
 def test_realistic_logs_95_percent_intervals_200_seeds(noise):
     cover = _realistic_coverage(200, noise)
     assert np.all(cover >= 0.90) and np.all(cover <= 0.98), cover

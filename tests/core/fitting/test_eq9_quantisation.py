@@ -63,8 +63,11 @@ def test_detect_step():
 
 
 def test_the_correction_brings_the_ct46_weave_within_tolerance():
-    """ttw_ct46 at 92 km/h, AR(1) noise (the log of the 54-log set, seed 0): measured without the correction
-    the weave decay rate 3.20 +- 0.11 1/s against the truth 2.58 (24 % high); with it 3.06 (18.6 %)."""
+    """ttw_ct46 at 92 km/h, AR(1) noise (the log of the 54-log set, seed 0), truth 2.58 1/s. Measured 2026-12-15:
+    without the correction the weave decay rate 2.97 +- 0.14 1/s (15 % high, 2.9 SE), with it 2.73 +- 0.12 (5.9 %,
+    1.2 SE); before the ADC-aware noise level (:func:`ttw_core.fitting.window.noise_sigma`) 3.16 +- 0.14 (22 %) and
+    2.80 +- 0.12 (8.6 %), and when this test was written 3.20 (24 %) and 3.06 (18.6 %). The correction removes
+    more than half of the error."""
     rng = np.random.default_rng(0)
     seeds = [int(rng.integers(2 ** 31)) for _ in range(54)]
     i = seeds.index(1389828893)
@@ -76,7 +79,7 @@ def test_the_correction_brings_the_ct46_weave_within_tolerance():
         weave = min(fit.modes, key=lambda m: abs(m.frequency_hz - truth.weave.imag / (2 * math.pi)))
         errors[qc] = abs(weave.decay_rate_per_s - s_true) / s_true
         assert any("quantisation" in n for n in fit.notes) == qc
-    assert errors[False] > 0.2 and errors[True] < 0.2, errors
+    assert errors[True] < 0.1 and errors[True] < 0.5 * errors[False], errors
 
 
 # --- the noise level of ADC readings (ttw_core.fitting.window.noise_sigma) ---------------------------------------

@@ -51,10 +51,9 @@ def test_pole_zscores_are_standard_normal_on_coloured_noise():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not met: measured 2026-12-15 (30 logs, seed 707) with every valid real "
-                                       "term kept: 120 z-scores, sd 1.48, 5.8 % beyond 3 (max 5.7), mean 0.07, "
-                                       "mostly ttw_ct46 weaves; with the BIC's real terms sd 1.83, 9.5 % beyond 3 "
-                                       "(max 7.7). The white-noise errors miss the rounding of the 12-bit ADC "
-                                       "(test_eq9_coverage.py)")
 def test_pole_zscores_are_standard_normal_on_white_noise():
+    """Measured 2026-12-15 (30 logs, seed 707): 116 z-scores, sd 0.99, none beyond 3 (max 2.5), mean 0.10. Before
+    the ADC-aware noise level (:func:`ttw_core.fitting.window.noise_sigma`) 120 z-scores, sd 1.48, 5.8 % beyond 3
+    (max 5.7), mostly ttw_ct46 weaves; the log that gave 5.7 (``ttw_ct46_77``, 0.2-0.3 steps of noise) now has
+    no valid fit and is not compared."""
     _standard_normal("white")
