@@ -41,6 +41,7 @@ from typing import Mapping
 import numpy as np
 
 from ..io.logs import MIN_SAMPLES, LogFormatError, TrackLog
+from .quantisation import detect_step
 
 __all__ = [
     "ImpulseInfo", "DecayWindow", "detect_impulse", "decay_window", "free_decay_window", "check_window",
@@ -159,7 +160,6 @@ def noise_sigma(y: np.ndarray, step: float | None = None) -> float:
     if d2.size == 0:
         return 0.0
     if step is None:
-        from .quantisation import detect_step
         qz = detect_step(y)
         step = qz.step if qz is not None else 0.0
     if not step > 0.0:
