@@ -111,26 +111,25 @@ def test_realistic_ar1_noise_logs():
 
 @pytest.mark.slow
 def test_realistic_ar1_noise_logs_54():
-    """Measured (54 logs, seed 0, 2026-12-15): 54 converge, 39 succeed. AR(1) noise of the same variance is 16
-    times denser in power at the wobble, and the wobble's frequency bound exceeds 5 % on 16 logs (30-51 km/h): no
-    fit can resolve those with honest standard errors; they are reported unresolved or resolved within their
-    errors.
+    """Measured (54 logs, seed 0, 2026-12-15, after the ADC-aware noise level): 54 converge, 41 succeed. AR(1)
+    noise of the same variance is 16 times denser in power at the wobble, and the wobble's frequency bound
+    exceeds 5 % on 16 logs (30-51 km/h): no fit can resolve those with honest standard errors; they are reported
+    unresolved or resolved within their errors.
 
-    With every valid real term kept (``real_terms="all_valid"``, the default) the old failure, ttw_ct46 at
-    88 km/h (weave decay rate 24 % high, 6.2 standard errors, with the BIC's real terms), is gone: the BIC had
-    left out the fast real root. 28 logs carry both modes; 27 succeed. Four weaves fail, listed here. Two are
-    2.9 standard errors off, which honest errors allow on 54 logs x 4 numbers (a log "carries" a mode when the
-    tolerance is two Cramer-Rao bounds, so a draw beyond two bounds can fail it): ttw_ct15 at 34 km/h, 8.1 % low in
-    frequency (the K = 1, R = 2 fit did not converge on the record, so K = 1, R = 1 is reported) and ttw_ct29 at
-    35 km/h, 5.5 % off in frequency. Two are not: ttw_ct46 at 48 km/h, weave unresolved
-    (amplitude 2.1 standard errors) and at 100 km/h, weave decay 26.6 % off (5.2 standard errors): on both a
-    second real term stands for nothing (amplitude 0.04-0.11 standard errors, rates -9.9 and -3.8 1/s: the
-    capsize root of +0.015 1/s is held by the drift baseline) and shares the weave's time scale. With the BIC's
-    real terms: 40 succeed, one fails (ct46 at 88 km/h)."""
+    28 logs carry both modes; 27 succeed. Two weaves fail, listed here: ttw_ct15 at 34 km/h, 8.4 % low in
+    frequency at 2.9 standard errors, which honest errors allow on 54 logs x 4 numbers (a log "carries" a mode
+    when the tolerance is two Cramer-Rao bounds, so a draw beyond two bounds can fail it); and ttw_ct46 at
+    100 km/h, weave decay rate 26.6 % off (5.2 standard errors), where a second real term stands for nothing
+    (amplitude 0.04-0.11 standard errors, rate -3.8 1/s: the capsize root of +0.015 1/s is held by the drift
+    baseline) and shares the weave's time scale. Before the ADC-aware noise level 39 succeeded and two more
+    weaves failed (ttw_ct29 at 35 km/h, 5.5 % in frequency; ttw_ct46 at 48 km/h, unresolved). With every valid
+    real term kept (``real_terms="all_valid"``, the default) the older failure ttw_ct46 at 88 km/h (weave decay
+    rate 24 % high, 6.2 standard errors, with the BIC's real terms) is gone: the BIC had left out the fast real
+    root."""
     bad, ok, _ = _assess(log_set(54, seed=0, noise="ar1"))
-    known = {"ttw_ct15_34_579362556", "ttw_ct29_35_661058652", "ttw_ct46_48_2084654370", "ttw_ct46_100_2141492030"}
+    known = {"ttw_ct15_34_579362556", "ttw_ct46_100_2141492030"}
     assert [b for b in bad if b[0] not in known] == [], bad
-    assert len(bad) <= len(known) and ok >= 39, (bad, ok)
+    assert len(bad) <= len(known) and ok >= 41, (bad, ok)
 
 
 def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave():

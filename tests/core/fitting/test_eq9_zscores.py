@@ -45,8 +45,8 @@ def _standard_normal(noise):
 @pytest.mark.slow
 def test_pole_zscores_are_standard_normal_on_coloured_noise():
     """AR(1) noise, rho = 0.9. Measured 2026-12-15 (30 logs, seed 707) with every valid real term kept
-    (``real_terms="all_valid"``): 120 z-scores, sd 1.31, 2.5 % beyond 3 (max 3.3), mean -0.09; with the BIC's
-    real terms it was sd 1.53, 4.2 % beyond 3 (max 4.7)."""
+    (``real_terms="all_valid"``): 120 z-scores, sd 1.31, 2.5 % beyond 3 (max 3.3), mean -0.09; sd 1.29 after the
+    ADC-aware noise level; with the BIC's real terms it was sd 1.53, 4.2 % beyond 3 (max 4.7)."""
     _standard_normal("ar1")
 
 
