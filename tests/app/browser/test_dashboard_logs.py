@@ -29,7 +29,7 @@ def test_upload_a_log_and_see_its_fit_residual_and_poles(dash, example_log):
     page.fill("#log-speed", "77")
     page.fill("#log-name", "example CT29 77 km/h")
     page.click("#log-send")
-    page.wait_for_function("document.querySelector('#log-msg').textContent.includes('Stored log')")
+    page.wait_for_function("document.querySelector('#log-msg')?.textContent.includes('Stored log')")
     assert page.locator("#logs-list tr.selected").inner_text().count("example CT29 77 km/h") == 1
 
     traces = dash.wait_plot("#fit-plot", predicate="d.data.some(t => t.meta && t.meta.source === 'residual')")

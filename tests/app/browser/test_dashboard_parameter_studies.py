@@ -41,7 +41,7 @@ def test_map_distribution_and_advice(dash):
     assert csv_href.endswith(f"/parameter-studies/{api['id']}/download?format=csv")
     assert "stored" not in dash.text("#ps-msg")      # it ran as a job
     page.click("#ps-run")                              # the same request again: answered from the store
-    page.wait_for_function("document.querySelector('#ps-msg').textContent.includes('(stored)')")
+    page.wait_for_function("document.querySelector('#ps-msg')?.textContent.includes('(stored)')")
     page.select_option("#ps-show", "wobble")
     page.wait_for_function("document.querySelector('#ps-plot').layout.title.text.includes('wobble')")
     dash.shot("parameter-map")

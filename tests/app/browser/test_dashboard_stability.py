@@ -126,16 +126,16 @@ def test_vehicle_form_shows_the_api_422_next_to_the_field_and_stores_a_vehicle(d
 
     # the edit reaches the other views: a 422 there points back to the vehicle's field
     dash.go("root-locus")
-    page.wait_for_function("document.querySelector('#rl-msg').textContent.includes('Vehicle view')")
+    page.wait_for_function("document.querySelector('#rl-msg')?.textContent.includes('Vehicle view')")
 
     dash.go("vehicle")
     trail.fill("0.046")
     page.click("#vehicle-check")
-    page.wait_for_function("document.querySelector('#vehicle-msg').textContent.startsWith('Accepted')")
+    page.wait_for_function("document.querySelector('#vehicle-msg')?.textContent.startsWith('Accepted')")
     assert page.locator(".field-error").count() == 0
     page.fill("#vehicle-name", "CT29 with a 46 mm trail")
     page.click("#vehicle-save-new")
-    page.wait_for_function("document.querySelector('#vehicle-label').textContent === 'CT29 with a 46 mm trail'")
+    page.wait_for_function("document.querySelector('#vehicle-label')?.textContent === 'CT29 with a 46 mm trail'")
     stored = [v for v in dash.server.api("GET", "/vehicles")["items"] if v["name"] == "CT29 with a 46 mm trail"]
     assert len(stored) == 1 and stored[0]["parameters"]["castor_trail_m"] == pytest.approx(0.046)
     assert page.eval_on_selector("#vehicle-select", "s => s.value") == f"vehicle:{stored[0]['id']}"

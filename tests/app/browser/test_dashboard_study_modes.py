@@ -41,7 +41,7 @@ def test_per_mode_table_is_filled(dash, study):
                            arg=study)
     page.select_option("#study-select", study)
     page.click("#study-load")
-    page.wait_for_function("document.querySelector('#val-msg').textContent.includes('Loaded study')")
+    page.wait_for_function("document.querySelector('#val-msg')?.textContent.includes('Loaded study')")
     n_logs = page.locator("#val-logs input:checked").count()
     assert n_logs >= 1
     page.click("#val-compare")

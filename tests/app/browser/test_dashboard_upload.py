@@ -47,7 +47,7 @@ def test_drop_preview_store_and_duplicate(dash, example_log):
     assert page.eval_on_selector("#log-file", "i => i.files.length") == 1
 
     page.click("#log-send")
-    page.wait_for_function("document.querySelector('#log-msg').textContent.includes('Stored log')")
+    page.wait_for_function("document.querySelector('#log-msg')?.textContent.includes('Stored log')")
     stored = dash.server.api("GET", "/logs?limit=1000")
     assert stored["total"] == before + 1
     log = max(stored["items"], key=lambda x: x["id"])
@@ -60,7 +60,7 @@ def test_drop_preview_store_and_duplicate(dash, example_log):
 
     # the same bytes again: the service answers 409, the dashboard offers the stored log
     page.evaluate(DROP, ["dropped_again.csv", text])
-    page.wait_for_function("document.querySelector('#log-msg').textContent.includes('Previewing')")
+    page.wait_for_function("document.querySelector('#log-msg')?.textContent.includes('Previewing')")
     page.click("#log-send")
     page.wait_for_selector("#log-use-existing")
     assert f"#{log['id']}" in page.inner_text("#log-use-existing")
@@ -75,5 +75,5 @@ def test_an_unreadable_drop_says_why(dash):
     dash.open("logs", preset="ttw_ct29")
     page.wait_for_selector("#log-drop")
     page.evaluate(DROP, ["junk.csv", "a,b\n1,2\n"])
-    page.wait_for_function("document.querySelector('#log-preview-channels').textContent.includes('No preview')")
+    page.wait_for_function("document.querySelector('#log-preview-channels')?.textContent.includes('No preview')")
     assert "time_s" in dash.text("#log-preview-channels")

@@ -38,7 +38,7 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     # the button says what it does: the study becomes a new stored vehicle
     assert "new vehicle" in dash.text("#study-load").lower()
     page.click("#study-load")
-    page.wait_for_function("document.querySelector('#val-msg').textContent.includes('Loaded study')")
+    page.wait_for_function("document.querySelector('#val-msg')?.textContent.includes('Loaded study')")
     assert "new vehicle" in dash.text("#val-msg")
     assert dash.text("#vehicle-label").startswith("study")
     assert page.locator("#val-logs input:checked").count() == 5
@@ -91,12 +91,12 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     page.wait_for_selector("#confirm-dialog[open]")
     assert name in dash.text("#confirm-dialog .confirm-text")
     page.click("#confirm-dialog button[value='no']")
-    page.wait_for_function("document.querySelector('#val-msg').textContent.includes('not accepted')")
+    page.wait_for_function("document.querySelector('#val-msg')?.textContent.includes('not accepted')")
     assert dash.server.api("GET", f"/vehicles/{vid}")["version"] == 1
 
     best = page.locator("#diag-candidates tbody tr").first
     best.locator("[data-accept]").click()
-    page.wait_for_function("document.querySelector('#val-msg').textContent.startsWith('Accepted')")
+    page.wait_for_function("document.querySelector('#val-msg')?.textContent.startsWith('Accepted')")
     history = dash.wait_plot("#hist-plot", predicate="d.dataset.points === '2'")
     total = history[-1]
     assert total["x"] == [1, 2]
