@@ -127,7 +127,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     the (K, R-1) fit plus a greedy real term, periodogram peaks) and scored by
     BIC = ``N ln(RSS/N) + P ln N`` (N finite samples over all channels, RSS
     noise-weighted, P all free parameters). A fit is a candidate only if it
-    converged, no mode collapsed to a real pair, no two real terms coincide,
+    converged (a stall at a statistically flat optimum counts:
+    :data:`~ttw_core.fitting.varpro.STALL_CHI2`), no mode collapsed to a real pair, no two real terms coincide,
     every mode holds at least half a period in the window, and every damped
     frequency is below 90 % of the Nyquist frequency; the rejected fits are listed in ``order.candidates``
     with the reason. The search over K stops at the first local minimum of

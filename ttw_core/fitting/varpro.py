@@ -8,7 +8,14 @@ drops is orthogonal to the residual), so the minimiser is the exact
 least-squares (= maximum-likelihood for white Gaussian noise) estimate.
 
 Only the 2K + R nonlinear parameters are iterated; each iteration costs one basis
-evaluation, one economic QR of the (n, p) basis and a few small products.
+evaluation, one symmetric eigendecomposition of the (p, p) scaled Gram matrix and
+a few small products.
+
+Stopping: converged when the relative cost reduction falls below ``ftol`` or the
+step below ``xtol``; also when the iteration stalls (no step lowers the cost, or
+the cap is reached while creeping) at a point where the Gauss-Newton model
+promises less than :data:`STALL_CHI2` of the residual variance (tested against
+MINPACK's Levenberg-Marquardt started there, tests/core/fitting/test_varpro.py).
 
 References
 ----------
@@ -27,6 +34,16 @@ import scipy.linalg as sla
 
 from .basis import ModelSpec, design_matrix, exponent_ok, model_derivatives
 from .linalg import GramSolver, dot, tdot
+
+#: A fit that stalls (no step lowers the cost, or the iteration cap is reached) counts as converged when what the
+#: Levenberg-Marquardt model still promises, or what the last ``STALL_STEPS`` steps gained, is below this fraction
+#: of the residual variance: a change of chi^2 a thousandth of what moving one parameter by 0.03 standard errors
+#: costs. Flat directions (a nuisance real term whose rate the data barely fix) stall that way at their optimum; they
+#: were rejected as "did not converge", and the order search fell back to fits without the vehicle's fast real root.
+#: Measured 2026-12-15 on the realistic AR(1) logs of tests/core/fitting (ttw_ct29 at 70 km/h, seeds 0-99): R = 2
+#: kept on 71 logs instead of 54; over the 54-log set every log that carries both modes now succeeds (28 of 28).
+STALL_CHI2 = 1e-3
+STALL_STEPS = 5
 
 
 @dataclass(frozen=True)
@@ -128,6 +145,12 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     collapsed: tuple[int, ...] = ()
     # Rounding floor of the cost: below it no step can be told from another.
     cost_floor = 1e-24 * float(np.einsum("ij,ij->", Y, Y))
+    n_rows = n if mask is None else float(np.count_nonzero(mask))
+
+    def s2_of(c: float) -> float:
+        return c / max(n_rows * C - m, 1.0)
+
+    gains: list[float] = []
     it = 0
     for it in range(1, max_iter + 1):
         D = model_derivatives(Phi, L, spec, tau)                 # (n, m, C)
@@ -167,9 +190,11 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
             converged = True
             break
         if not accepted:
-            converged = cost <= 1e4 * cost_floor   # an exact fit: nothing left to reduce
+            # An exact fit (nothing left to reduce), or a stall at a statistically flat optimum.
+            converged = cost <= 1e4 * cost_floor or newton_decrement(H, g, dH) <= STALL_CHI2 * s2_of(cost)
             break
         new_cost = new[0]
+        gains.append(cost - new_cost)
         small_gain = (cost - new_cost) <= ftol * cost + cost_floor
         theta = trial
         cost, gs, L, Res, Phi = new
@@ -178,7 +203,21 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
         if small_gain or collapsed:
             converged = True
             break
+    if not converged and it == max_iter and len(gains) >= STALL_STEPS and \
+            sum(gains[-STALL_STEPS:]) <= STALL_CHI2 * s2_of(cost) and \
+            newton_decrement(H, g, dH) <= STALL_CHI2 * s2_of(cost):
+        converged = True      # creeping along a flat direction at the cap
     return VarproSolution(theta, L, Res, cost, it, converged, collapsed)
+
+
+def newton_decrement(H: np.ndarray, g: np.ndarray, dH: np.ndarray) -> float:
+    """``g^T H^-1 g / 2``: the cost reduction the Gauss-Newton model promises from here (inf when H is singular)."""
+    try:
+        step = np.linalg.solve(H + 1e-10 * np.diag(dH), g)
+    except np.linalg.LinAlgError:
+        return float("inf")
+    val = 0.5 * float(g @ step)
+    return val if np.isfinite(val) else float("inf")
 
 
 def full_covariance(theta: np.ndarray, L: np.ndarray, Y: np.ndarray, dt: float,

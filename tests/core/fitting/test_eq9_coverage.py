@@ -114,21 +114,22 @@ def test_realistic_logs_95_percent_intervals_small(noise):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", [
-    # Measured 2026-12-15 over 200 logs (frequency / decay rate): weave 94.5 / 93.5 %, wobble 90.5 / 93.5 %. Before
-    # the ADC-aware noise level (ttw_core.fitting.window.noise_sigma) 93 / 87.5 %, 90 / 92 %: the plain MAD of the
-    # second differences was a whole number of steps (0.61 on most logs, 0 on some), which cut windows short and
-    # gave a channel 1000 times its weight in the order search; unquantised (60 logs) the z-score sd was 0.88-1.15.
+    # Measured 2026-12-15 over 200 logs (frequency / decay rate), after the stall rule of the least squares
+    # (ttw_core.fitting.varpro.STALL_CHI2): weave 95.5 / 94.5 %, wobble 91.5 / 94 %; before it 94.5 / 93.5 %,
+    # 90.5 / 93.5 %. Before the ADC-aware noise level (ttw_core.fitting.window.noise_sigma) 93 / 87.5 %, 90 / 92 %:
+    # the plain MAD of the second differences was a whole number of steps (0.61 on most logs, 0 on some), which cut
+    # windows short and gave a channel 1000 times its weight in the order search.
     "white",
     pytest.param("ar1", marks=pytest.mark.xfail(
         strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over 200 logs "
-                            "with every valid real term kept (real_terms='all_valid'; frequency / decay rate): "
-                            "weave 88.5 / 89.5 %, wobble 93.5 / 83.5 % (before the ADC-aware noise level 90 / 89, "
-                            "93 / 85.5 %). With the BIC's real terms: AR(1) 79.5 / 85.5, 90.5 / 70 % (a bias from "
-                            "the omitted fast real root, test_eq9_real_terms.py). Not the ADC: unquantised (60 "
-                            "logs) the wobble decay rate's z-scores have mean -0.50 and sd 1.37. On 28 of 60 "
-                            "quantised logs R < 2 is reported (wobble decay rate mean z -1.08): the (K, 2) fit "
-                            "did not converge (10; the failures looked at had two real terms coalescing), had "
-                            "coinciding real terms (4) or was not valid on the record (14)")),
+                            "after the stall rule (frequency / decay rate): weave 90 / 90 %, wobble 92 / 84.5 % "
+                            "(before it 88.5 / 89.5, 93.5 / 83.5 %; with the BIC's real terms 79.5 / 85.5, "
+                            "90.5 / 70 %: the omitted fast real root, test_eq9_real_terms.py). Not the ADC: "
+                            "unquantised, with the true order and window (60 logs), the wobble decay rate's "
+                            "z-scores have mean -0.34 and sd 1.21. Not the interval's shape: profile-likelihood "
+                            "intervals (100 logs) are 1.00-1.01 times as wide as the Wald ones and cover no better. "
+                            "Seeds 0-99: R = 1 on 29 logs (the fast root left out; wobble decay mean z -1.25), "
+                            "R = 2 on 71 (z sd 1.41; the second, slow real term nearly collinear with the drift)")),
 ])
 def test_realistic_logs_95_percent_intervals_200_seeds(noise):
     cover = _realistic_coverage(200, noise)

@@ -8,9 +8,11 @@ estimates: two modes (sigma, omega, a, b) plus the offset (baseline="offset").
 
 Acceptance (issue 4): over the seeds, std of each frequency and decay rate
 within 1.2x its bound, |bias| below one std, reported standard errors within
-30 % of the observed scatter. With 200 seeds the sample std is known to about
-5 %, so an efficient estimator passes 1.2x with a wide margin, and a std below
-0.8x the bound would mean the test itself is wrong (nothing beats the bound).
+30 % of the observed scatter. With the default run's 100 seeds the sample std is
+known to about 7 %, so an efficient estimator passes 1.2x with a margin of three
+of those, and a std below 0.8x the bound would mean the test itself is wrong
+(nothing beats the bound). The slow set's 2000 seeds hold it to 1.1x
+(``test_large_study_within_1p1_crlb``).
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ import numpy as np
 import pytest
 
 from eq9_reference import DT, WEAVE, WOBBLE, Mode, crlb, modal_signal, noise_sd_2pct
+from montecarlo import seed_counts
 from ttw_core.fitting import fit_decay
 
-N_SEEDS = 200
+N_SEEDS = 100
 T = np.arange(5000) * DT
 NOISE = noise_sd_2pct([WEAVE, WOBBLE], T)
 CLEAN = modal_signal([WEAVE, WOBBLE], T)
@@ -93,9 +96,10 @@ def test_whiteness_false_alarm_rate(study):
     assert white.mean() >= 0.95
 
 
-@pytest.mark.parametrize("n_seeds", [20, pytest.param(40, marks=pytest.mark.slow)], ids=["20_seeds", "40_seeds"])
+@seed_counts(10, 40)
 def test_order_selection_picks_two_modes(n_seeds):
-    """BIC picks K = 2 on >= 95 % of the records (40 seeds in the slow set; 20 in the default run)."""
+    """BIC picks K = 2 on >= 95 % of the records (40 seeds in the slow set; 10 in the default run, where it
+    must be every record)."""
     ks = []
     for seed in range(n_seeds):
         y = CLEAN + NOISE * np.random.default_rng(10_000 + seed).standard_normal(T.size)
@@ -105,13 +109,17 @@ def test_order_selection_picks_two_modes(n_seeds):
     assert np.mean(np.array(ks) == 2) >= 0.95, ks
 
 
-def test_joint_two_channel_fit_at_the_bound():
-    """delta and phi_l see the same poles: a joint fit with per-channel noise reaches the joint bound."""
+@seed_counts(40, 80)
+def test_joint_two_channel_fit_at_the_bound(n_seeds):
+    """delta and phi_l see the same poles: a joint fit with per-channel noise reaches the joint bound.
+
+    80 seeds (slow set): the sample std is known to about 8 %, and each ratio must lie in 0.75-1.25; 40 seeds
+    (default run): about 11 %, 0.7-1.3."""
     tilt = [Mode(WEAVE.f_hz, WEAVE.sigma, 0.015, -1.2), Mode(WOBBLE.f_hz, WOBBLE.sigma, 0.002, 2.0)]
     clean2 = modal_signal(tilt, T)
     noise2 = 3 * 0.02 * float(np.max(np.abs(clean2)))     # a noisier tilt-lever channel
     est = []
-    for seed in range(80):
+    for seed in range(n_seeds):
         rng = np.random.default_rng(20_000 + seed)
         Y = np.column_stack([CLEAN + NOISE * rng.standard_normal(T.size),
                              clean2 + noise2 * rng.standard_normal(T.size)])
@@ -123,9 +131,9 @@ def test_joint_two_channel_fit_at_the_bound():
     single = np.ravel(crlb([[WEAVE, WOBBLE]], T, NOISE, nb=1))
     assert np.all(joint < single)          # the second channel adds information
     ratio = est.std(axis=0, ddof=1) / joint
-    # 80 seeds: the sample std is known to ~8 %
+    lo, hi = (0.75, 1.25) if n_seeds >= 80 else (0.7, 1.3)
     for name, r in zip(NAMES, ratio):
-        assert 0.75 < r < 1.25, f"{name}: std / joint CRLB = {r:.3f}"
+        assert lo < r < hi, f"{name}: std / joint CRLB = {r:.3f}"
 
 
 @pytest.mark.slow

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from eq9_reference import DT, WEAVE, WOBBLE, Mode, crlb, matches, modal_signal, noise_sd_2pct
+from montecarlo import seed_counts
 from ttw_core.fitting import fit_decay, fit_log
 from ttw_core.io import TrackLog
 
@@ -25,13 +26,6 @@ THIRD = Mode(4.5, 3.0, 0.010, 2.0)         # a third mode for the unknown-order 
 
 def noisy(modes, t, seed, sd, offset=0.0, drift=0.0):
     return modal_signal(modes, t, offset, drift) + sd * np.random.default_rng(seed).standard_normal(t.size)
-
-
-def seed_counts(default: int, full: int):
-    """Parametrise a Monte-Carlo test by its number of seeds: ``default`` in the default run, ``full`` (the
-    criterion as its docstring states it) in the slow set."""
-    return pytest.mark.parametrize("n_seeds", [default, pytest.param(full, marks=pytest.mark.slow)],
-                                   ids=[f"{default}_seeds", f"{full}_seeds"])
 
 
 def success_rate(flags):

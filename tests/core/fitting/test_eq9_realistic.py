@@ -93,8 +93,8 @@ def test_realistic_white_noise_logs_fit_automatically():
 
 @pytest.mark.slow
 def test_realistic_white_noise_logs_fit_automatically_54_logs():
-    """Measured (54 logs, seed 0): 54 converge, 52 succeed (the same with the BIC's real terms and with every
-    valid real term kept); 47 logs carry both modes and all 47 succeed. The two misses are wobbles the logs do
+    """Measured (54 logs, seed 0; again 2026-12-15 after the stall rule): 54 converge, 52 succeed (the same with
+    the BIC's real terms and with every valid real term kept); 47 logs carry both modes and all 47 succeed. The two misses are wobbles the logs do
     not carry at 30 and 31 km/h (frequency bounds 6.7 % and 3.9 %). Before the issue-11 work: 35/54 converged,
     33/54 succeeded."""
     bad, ok, _ = _assess(log_set(54, seed=0))
@@ -111,25 +111,21 @@ def test_realistic_ar1_noise_logs():
 
 @pytest.mark.slow
 def test_realistic_ar1_noise_logs_54():
-    """Measured (54 logs, seed 0, 2026-12-15, after the ADC-aware noise level): 54 converge, 41 succeed. AR(1)
-    noise of the same variance is 16 times denser in power at the wobble, and the wobble's frequency bound
+    """Measured (54 logs, seed 0, 2026-12-15, after the stall rule of the least squares): 54 converge, 41 succeed.
+    AR(1) noise of the same variance is 16 times denser in power at the wobble, and the wobble's frequency bound
     exceeds 5 % on 16 logs (30-51 km/h): no fit can resolve those with honest standard errors; they are reported
-    unresolved or resolved within their errors.
+    unresolved or resolved within their errors. 28 logs carry both modes; all 28 succeed.
 
-    28 logs carry both modes; 27 succeed. Two weaves fail, listed here: ttw_ct15 at 34 km/h, 8.4 % low in
-    frequency at 2.9 standard errors, which honest errors allow on 54 logs x 4 numbers (a log "carries" a mode
-    when the tolerance is two Cramer-Rao bounds, so a draw beyond two bounds can fail it); and ttw_ct46 at
-    100 km/h, weave decay rate 26.6 % off (5.2 standard errors), where a second real term stands for nothing
-    (amplitude 0.04-0.11 standard errors, rate -3.8 1/s: the capsize root of +0.015 1/s is held by the drift
-    baseline) and shares the weave's time scale. Before the ADC-aware noise level 39 succeeded and two more
-    weaves failed (ttw_ct29 at 35 km/h, 5.5 % in frequency; ttw_ct46 at 48 km/h, unresolved). With every valid
-    real term kept (``real_terms="all_valid"``, the default) the older failure ttw_ct46 at 88 km/h (weave decay
-    rate 24 % high, 6.2 standard errors, with the BIC's real terms) is gone: the BIC had left out the fast real
-    root."""
+    Before the stall rule (ttw_core.fitting.varpro.STALL_CHI2) two weaves failed: ttw_ct15 at 34 km/h, 8.4 % low
+    in frequency at 2.9 standard errors, and ttw_ct46 at 100 km/h, weave decay rate 26.6 % off (5.2 standard
+    errors), where a second real term stood for nothing; the (K, 2) fits that stalled at a flat optimum were
+    rejected as not converged, and the fit fell back to other orders. Before the ADC-aware noise level two more
+    weaves failed (ttw_ct29 at 35 km/h, 5.5 % in frequency; ttw_ct46 at 48 km/h, unresolved). With the BIC's
+    real terms ttw_ct46 at 88 km/h fails (weave decay rate 23 % high, 6.1 standard errors): the BIC leaves out
+    the fast real root."""
     bad, ok, _ = _assess(log_set(54, seed=0, noise="ar1"))
-    known = {"ttw_ct15_34_579362556", "ttw_ct46_100_2141492030"}
-    assert [b for b in bad if b[0] not in known] == [], bad
-    assert len(bad) <= len(known) and ok >= 41, (bad, ok)
+    assert bad == [], bad
+    assert ok >= 41, ok
 
 
 def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave():
