@@ -36,9 +36,9 @@ from .basis import ModelSpec, design_matrix, exponent_ok, model_derivatives
 from .linalg import GramSolver, dot, tdot
 
 #: A fit that stalls (no step lowers the cost, or the iteration cap is reached) counts as converged when what the
-#: Levenberg-Marquardt model still promises, or what the last ``STALL_STEPS`` steps gained, is below this fraction
-#: of the residual variance: a change of chi^2 a thousandth of what moving one parameter by 0.03 standard errors
-#: costs. Flat directions (a nuisance real term whose rate the data barely fix) stall that way at their optimum; they
+#: Gauss-Newton model still promises (:func:`newton_decrement`; at the cap, also what the last ``STALL_STEPS`` steps
+#: gained) is below this fraction of the residual variance: a change of chi^2 of 1e-3, what moving one parameter by
+#: 0.03 of its standard error costs. Flat directions (a nuisance real term whose rate the data barely fix) stall that way at their optimum; they
 #: were rejected as "did not converge", and the order search fell back to fits without the vehicle's fast real root.
 #: Measured 2026-12-15 on the realistic AR(1) logs of tests/core/fitting (ttw_ct29 at 70 km/h, seeds 0-99): R = 2
 #: kept on 71 logs instead of 54; over the 54-log set every log that carries both modes now succeeds (28 of 28).
