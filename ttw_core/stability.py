@@ -649,8 +649,12 @@ TRACKING_MAX_REFINE = 5
 #: roots, or back, with the match consistent): enough to leave one event per step.
 TRACKING_CLEAN_SPLIT_REFINE = 2
 #: Levels for a step holding a split and a merge together (kind (e) of :func:`_doubtful_pairs`):
-#: bisected until the two events fall in different steps (at most 2**-14 of the step).
-TRACKING_MAX_SPLIT_REFINE = 14
+#: bisected until the two events fall in different steps (at most 2**-24 of the step). The multibody
+#: ``ttw16_ct46`` near 14.664 km/h has them 4.4e-6 m/s apart (the wobble pair splits, and one of its real
+#: roots forms a new pair with the castor root), below the 2**-14 of a 1 km/h step that 14 levels reached;
+#: there the outcome followed the rounding of the eigen-solver (tests/core/stability/test_mode_tracking.py).
+#: The extra levels are spent only while the two are not apart.
+TRACKING_MAX_SPLIT_REFINE = 24
 #: Largest step [m/s] of the internal grid: coarser user grids are filled with multiples of
 #: it. Finer steps are not filled: only doubtful steps are bisected (issue 15: a blanket
 #: 0.25 m/s grid cost 63 extra decompositions on the paper's 1 km/h sweep).

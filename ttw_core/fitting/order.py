@@ -25,16 +25,28 @@ from .result import OrderCandidate
 from .rules import RESOLUTION_RULES, mode_amplitudes, shows_mode
 from .starts import best_real_start, nested_start
 
-__all__ = ["Candidate", "OrderSearch", "REAL_TERM_RULES", "bic", "bic_eff", "invalid_reason", "fit_candidate",
+__all__ = ["Candidate", "OrderSearch", "REAL_TERM_RULES", "EXACT_FIT_RTOL", "bic", "bic_eff", "cost_floor",
+           "invalid_reason", "fit_candidate",
            "representatives", "with_real_terms", "search", "unresolved_modes", "prune_unresolved", "order_candidates", "select_order"]
 
 #: How the number R of real terms is chosen when the caller leaves it free (:func:`representatives`).
 REAL_TERM_RULES = ("bic", "all_valid")
+#: A residual whose RMS is below this fraction of the record's RMS is rounding: the BIC scores every cost under
+#: ``EXACT_FIT_RTOL**2 * sum(y**2)`` as that floor (:func:`cost_floor`), so that on an exact (noise-free) record
+#: the simplest exact order wins instead of the one that happens to fit float64 rounding best. A 24-bit ADC
+#: reads to 6e-8 of its range, so the floor never binds on measured data.
+EXACT_FIT_RTOL = 1e-12
 
 
-def bic(cost: float, n_total: int, n_params: int) -> float:
-    """``N ln(RSS/N) + P ln N`` (Schwarz); RSS noise-weighted, N finite samples over all channels."""
-    return float(n_total * math.log(max(cost, 1e-300) / n_total) + n_params * math.log(n_total))
+def cost_floor(Yw, mask) -> float:
+    """The cost below which a fit of the record ``Yw`` (rows weighted by ``mask``) is exact (:data:`EXACT_FIT_RTOL`)."""
+    return float(EXACT_FIT_RTOL ** 2 * np.sum(mask[:, None] * Yw ** 2))
+
+
+def bic(cost: float, n_total: int, n_params: int, floor: float = 0.0) -> float:
+    """``N ln(RSS/N) + P ln N`` (Schwarz); RSS noise-weighted, N finite samples over all channels, RSS floored
+    at ``floor`` (:func:`cost_floor`)."""
+    return float(n_total * math.log(max(cost, floor, 1e-300) / n_total) + n_params * math.log(n_total))
 
 
 def invalid_reason(sol, spec: ModelSpec, dt: float, T: float, n_total: int, n_channels: int,
@@ -78,7 +90,8 @@ class Candidate:
     bic: float
 
 
-def fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, automatic=True) -> Candidate:
+def fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, automatic=True,
+                  floor: float = 0.0) -> Candidate:
     """Fit (K modes, R real terms): from the pencil; also nested on the (K-1, R) and (K, R-1) fits and
     a seed (an earlier fit of the same shape) when the first start is invalid or no better than its parents.
     Keeps the lowest-cost valid solution."""
@@ -109,7 +122,7 @@ def fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, au
             break
         sol = varpro.solve(Yw, dt, spec, th0, mask=mask)
         reason = invalid_reason(sol, spec, dt, T, n_total, C, automatic)
-        cand = Candidate(spec, sol, reason, bic(sol.cost, n_total, spec.n_parameters(C)) if sol else math.inf)
+        cand = Candidate(spec, sol, reason, bic(sol.cost, n_total, spec.n_parameters(C), floor) if sol else math.inf)
         if best is None or (best.reason and not reason) or \
                 (bool(best.reason) == bool(reason) and sol is not None and
                  (best.sol is None or sol.cost < best.sol.cost)):
@@ -172,12 +185,13 @@ def search(Yw, mask, dt, baseline, Ks, Rs, starts, seeds=None, automatic=True, p
     """
     seeds = seeds or {}
     n_total = int(mask.sum()) * Yw.shape[1]
+    floor = cost_floor(Yw, mask)
     done: dict[tuple[int, int], Candidate] = {}
     best_prev = None
     for K in Ks:
         best_k = None
         for R in Rs:
-            cand = fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, automatic)
+            cand = fit_candidate(K, R, baseline, Yw, mask, dt, starts, done, seeds, n_total, automatic, floor)
             done[(K, R)] = cand
             if not cand.reason and (best_k is None or cand.bic < best_k.bic):
                 best_k = cand
@@ -197,7 +211,7 @@ def search(Yw, mask, dt, baseline, Ks, Rs, starts, seeds=None, automatic=True, p
         C = Yw.shape[1]
         for c in done.values():
             if c.sol is not None:
-                c.bic = bic_eff(c.sol.cost, n_total, c.spec.n_parameters(C), frac)
+                c.bic = bic_eff(c.sol.cost, n_total, c.spec.n_parameters(C), frac, floor)
         chosen = min((c.bic, key) for key, c in done.items() if not c.reason)[1]
     if automatic and prune:
         chosen = prune_unresolved(chosen, done, Yw, mask, dt)
@@ -233,10 +247,11 @@ def prune_unresolved(chosen, done, Yw, mask, dt):
     return chosen
 
 
-def bic_eff(cost: float, n_total: int, n_params: int, frac: float) -> float:
-    """``N_eff ln(RSS/N) + P ln N_eff`` with ``N_eff = frac N`` (the effective sample size of a residual)."""
+def bic_eff(cost: float, n_total: int, n_params: int, frac: float, floor: float = 0.0) -> float:
+    """``N_eff ln(RSS/N) + P ln N_eff`` with ``N_eff = frac N`` (the effective sample size of a residual), RSS
+    floored at ``floor`` (:func:`cost_floor`)."""
     n_eff = max(frac * n_total, n_params + 1.0)
-    return float(n_eff * math.log(max(cost, 1e-300) / n_total) + n_params * math.log(n_eff))
+    return float(n_eff * math.log(max(cost, floor, 1e-300) / n_total) + n_params * math.log(n_eff))
 
 
 def order_candidates(done) -> list[OrderCandidate]:

@@ -24,7 +24,8 @@ The rule (each label given at most once, in this order):
    steer share; ``weave`` for the remaining mode of lowest mean frequency whose roll, yaw and
    lateral motion exceed its steer share; ``rear_wobble`` for the remaining lateral mode of
    that kind that is oscillatory at the lowest reference speed (it may turn real at speed, as
-   Sect. 5 says), the one with the largest roll, yaw and lateral share;
+   Sect. 5 says) and below 300 1/s in mean |lambda| where it is oscillatory, the one with the
+   largest roll, yaw and lateral share;
 4. lateral, real (over the grid): ``capsize`` for the slow real mode (mean |lambda| < 20 1/s)
    with the largest share of lateral motion, yaw and roll.
 """
@@ -123,10 +124,18 @@ def label_modes(model, features: Sequence[ModeFeatures]) -> list[str | None]:
             return float(np.mean(np.abs(features[k].eigenvalues.imag)))
 
         take(osc_l, mean_freq, "weave", largest=False, require=body_lat)
+    def oscillatory_magnitude(k):
+        # Mean |lambda| where the branch is oscillatory: where a pair has turned into two real roots, which
+        # of the two a tracked branch follows is a tie that rounding breaks (seen: a branch of the rear
+        # wobble ending at -22 1/s on one machine and at -1275 1/s on another, 2026-12-25).
+        e = features[k].eigenvalues
+        osc = np.abs(e.imag) > 1e-6 * np.maximum(np.abs(e), 1.0)
+        return float(np.mean(np.abs(e[osc]))) if osc.any() else np.inf
+
     # the rear wobble: oscillatory at the lowest speed, it may turn real at speed (Sect. 5)
     take(lateral, lambda k: share(k, ("y", "psi", "phi")), "rear_wobble",
          require=lambda k: (features[k].eigenvalues[0].imag > 1e-6 and body_lat(k)
-                            and float(np.mean(np.abs(features[k].eigenvalues))) < 300.0))
+                            and oscillatory_magnitude(k) < 300.0))
     if real_l:
         take(real_l, lambda k: share(k, ("y", "psi", "phi")), "capsize",
              require=lambda k: float(np.mean(np.abs(features[k].eigenvalues))) < 20.0)

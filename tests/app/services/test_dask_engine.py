@@ -207,8 +207,21 @@ def test_parallel_map_spreads_a_jobs_pieces_over_the_workers_and_keeps_their_ord
     assert parallel_map(_pid, range(3)) == [(k, os.getpid()) for k in range(3)]
 
 
-def test_a_cancelled_parallel_map_stops_its_pieces(cluster):
+def _marked(args: tuple[str, int]) -> int:
+    """A piece that takes 0.5 s and leaves a file behind when it ran to its end."""
+    folder, x = args
+    time.sleep(0.5)
+    with open(os.path.join(folder, f"piece-{x}"), "w"):
+        pass
+    return x
+
+
+def test_a_cancelled_parallel_map_stops_its_pieces(cluster, tmp_path):
+    """Counted, not timed: the pieces that ran leave a file each; after the cancellation at the first
+    completion at most the pieces already running (4 slots: 2 workers x 2 threads) and the few started
+    before the scheduler took the cancel may finish, out of 40."""
     _, dc = cluster
+    folder = str(tmp_path)
 
     def run() -> int:
         from app.services.jobs import JobCancelled
@@ -220,11 +233,17 @@ def test_a_cancelled_parallel_map_stops_its_pieces(cluster):
             calls.append(f)
             raise JobCancelled("x")
         try:
-            parallel_map(_pid, range(40), progress=progress)
+            parallel_map(_marked, [(folder, k) for k in range(40)], progress=progress)
         except JobCancelled:
             return len(calls)
         return -1
 
-    t0 = time.monotonic()
     assert dc.submit(run, pure=False).result(timeout=120) == 1
-    assert time.monotonic() - t0 < 40 * 0.2 / 2   # the 39 other pieces did not all run
+    # Wait until the pieces in flight have ended (no new file for 1.5 s, 3 pieces' time), at most 30 s.
+    seen, quiet_since, t_end = -1, time.monotonic(), time.monotonic() + 30
+    while time.monotonic() < t_end and time.monotonic() - quiet_since < 1.5:
+        n = len(os.listdir(folder))
+        if n != seen:
+            seen, quiet_since = n, time.monotonic()
+        time.sleep(0.1)
+    assert 1 <= seen <= 12, seen   # 40 if the cancel had not stopped them

@@ -47,6 +47,27 @@ def test_noiseless_record_is_recovered_exactly():
     assert fit.r_squared == pytest.approx(1.0, abs=1e-12)
 
 
+@pytest.mark.parametrize("case", ["two_modes", "mode_and_real_term", "growing_weave_wobble_and_real_term"])
+def test_automatic_order_of_a_noise_free_record_is_the_simplest_exact_one(case):
+    """Noise-free records: every order at or above the truth fits them to float64 rounding (residual RMS
+    1e-17 to 1e-15 of the record), so the BIC's RSS term alone would pick whichever order fits the rounding
+    best. Seen on 2026-12-25 (numpy 2.4.6, OpenBLAS 0.3.31 on an AMD EPYC): the docstring example's record
+    was reported with a third "mode" at 277.7 Hz. Costs below EXACT_FIT_RTOL**2 of the record's energy are
+    scored as equal (ttw_core.fitting.order.cost_floor), so the smallest exact order wins."""
+    t = np.arange(4000) * DT
+    modes, n_real, y = {
+        "two_modes": ([WEAVE, WOBBLE], 0, modal_signal([WEAVE, WOBBLE], t)),
+        "mode_and_real_term": ([WOBBLE], 1, modal_signal([WOBBLE], t, offset=0.002) + 0.01 * np.exp(-4.0 * t)),
+        "growing_weave_wobble_and_real_term": (
+            [Mode(1.6, -0.4, 0.01, 1.0), WOBBLE], 1,
+            modal_signal([Mode(1.6, -0.4, 0.01, 1.0), WOBBLE], t) + 0.004 * np.exp(-2.5 * t)),
+    }[case]
+    fit = fit_decay(y, time_s=t)
+    assert fit.converged
+    assert [round(m.frequency_hz, 9) for m in fit.modes] == sorted(round(m.f_hz, 9) for m in modes)
+    assert len(fit.real_terms) == n_real, [r.decay_rate_per_s for r in fit.real_terms]
+
+
 def test_real_term_growing_mode_and_drift_are_recovered():
     weave_unstable = Mode(1.6, -0.4, 0.01, 1.0)         # weave above its critical speed: growing
     t = np.arange(3000) * DT

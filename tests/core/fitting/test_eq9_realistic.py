@@ -122,10 +122,14 @@ def test_realistic_ar1_noise_logs_54():
     rejected as not converged, and the fit fell back to other orders. Before the ADC-aware noise level two more
     weaves failed (ttw_ct29 at 35 km/h, 5.5 % in frequency; ttw_ct46 at 48 km/h, unresolved). With the BIC's
     real terms ttw_ct46 at 88 km/h fails (weave decay rate 23 % high, 6.1 standard errors): the BIC leaves out
-    the fast real root."""
+    the fast real root.
+
+    The count of successes among the 26 logs that do not carry both modes depends on rounding: 41 on the
+    machine of 2026-12-15, 40 on an AMD EPYC with numpy 2.4.6 and OpenBLAS 0.3.31 (2026-12-25), the carried
+    28 succeeding on both. The guard is the carried logs (``bad == []``) and a floor two below the first count."""
     bad, ok, _ = _assess(log_set(54, seed=0, noise="ar1"))
     assert bad == [], bad
-    assert ok >= 41, ok
+    assert ok >= 39, ok
 
 
 def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave():

@@ -146,3 +146,20 @@ def test_ttw_ct46_weave_and_wobble_never_share_a_root_at_low_speed():
     d = np.abs(held_w[:, None, :] - held_b[None, :, :]).min(axis=(0, 1))
     assert np.all(d > 1e-6 * np.abs(held_b).max(axis=0))
     assert np.all(ind.reachable(model, v[:-1], v[1:], weave.eigenvalues[:-1], weave.eigenvalues[1:]))
+
+
+@pytest.mark.parametrize("grid_kmh", [[14.0, 15.0], [14.0, 14.7, 15.0], [13.0, 14.0, 14.7, 15.0, 16.0]])
+def test_a_split_and_a_merge_four_micrometres_per_second_apart_are_resolved(grid_kmh):
+    """The multibody ``ttw16_ct46`` near 14.664 km/h (eigenvalues of its state matrix, printed at 2e-6 km/h
+    steps, 2026-12-25): the wobble pair (-45.5 +- 0.1j 1/s) turns into two real roots, and the larger of them
+    meets the real castor root (-44.3 1/s) and forms a new pair, 1.6e-5 km/h (4.4e-6 m/s) later. The step
+    holding both events is bisected until they are apart (``TRACKING_MAX_SPLIT_REFINE`` = 24 levels; with 14,
+    the finest step of the [14, 14.7] km/h interval is 1.2e-5 m/s and this test fails on the 14.0 km/h root);
+    the split rule then gives the wobble label at 14 km/h the castor root (-26.862 1/s, real), on every grid."""
+    from ttw_core.models.ttw16 import TTWMultibody
+
+    v = np.asarray(grid_kmh) / 3.6
+    wobble = np.asarray(eigen_sweep(TTWMultibody(get_preset("ttw16_ct46").params), v).mode("wobble").eigenvalues)
+    at14, at15 = wobble[grid_kmh.index(14.0)], wobble[grid_kmh.index(15.0)]
+    assert abs(at14 - (-26.862)) < 1e-3, at14
+    assert abs(at15 - (-34.459 + 12.525j)) < 1e-3, at15

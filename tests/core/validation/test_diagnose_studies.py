@@ -9,7 +9,9 @@ effect, the one wrong parameter, found again within its standard errors, or the 
 error down to the noise level. The baseline comparison of the same run must hold the per-mode table the
 dashboard shows (a weave row for all logs but at most one, a wobble row for all but at most two).
 
-The full diagnosis of every study, on all its logs, through the REST API (upload, job, accept, history), is
+The default run diagnoses one study of each verdict (``DEFAULT_RUN``); the slow set the other six. Every
+study's middle log is fitted in the default run (tests/core/fitting/test_eq9_study_logs.py). The full
+diagnosis of every study, on all its logs, through the REST API (upload, job, accept, history), is
 in the slow set (tests/app/api/routes/test_api_validation_studies.py); the default run takes that loop
 through the REST API on one study of each verdict.
 """
@@ -71,7 +73,13 @@ def reduced_candidates(name: str) -> dict[str, list[str]]:
     return {"effects": effects, "recalibrate": recal, "models": MODEL_MOVES.get(name, [])}
 
 
-@pytest.mark.parametrize("name", sorted(STUDIES))
+#: One study of each verdict in the default run; the other six in the slow set (measured 2026-12-25 on the
+#: two-core AMD EPYC: the ten took 150 s of worker time, these four 42 s; the dry-friction study alone 46 s).
+DEFAULT_RUN = ("control", "steer_damping_mismatch", "hidden_tyre_relaxation_lag", "multibody_truth")
+
+
+@pytest.mark.parametrize("name", [n if n in DEFAULT_RUN else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in sorted(STUDIES)])
 def test_reduced_diagnosis_names_the_truth(name):
     spec = STUDIES[name]
     meta, logs = load_study(name)
