@@ -32,6 +32,14 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 @pytest.fixture(scope="module")
 def cluster():
+    cl, client = _start_cluster()
+    yield cl, client
+    client.close()
+    cl.close()
+
+
+def _start_cluster():
+    """A LocalCluster of 2 worker processes (1 thread each) with the service's allowed failures, and a client."""
     import dask
 
     from app.services.jobs import DASK_ALLOWED_FAILURES
@@ -39,10 +47,7 @@ def cluster():
     with dask.config.set({"distributed.scheduler.allowed-failures": DASK_ALLOWED_FAILURES}):
         cl = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                       scheduler_port=0, dashboard_address=None, silence_logs=40)
-    client = distributed.Client(cl, set_as_default=False)
-    yield cl, client
-    client.close()
-    cl.close()
+    return cl, distributed.Client(cl, set_as_default=False)
 
 
 @pytest.fixture
@@ -146,20 +151,27 @@ def test_a_job_survives_the_death_of_its_worker(dask_client, cluster):
     _wait_workers(dc)
 
 
-def test_a_job_whose_workers_keep_dying_fails_and_says_so(dask_client, cluster):
+def test_a_job_whose_workers_keep_dying_fails_and_says_so(make_client):
+    """On a cluster of its own: a nanny whose worker is SIGKILLed again while it restarts may give up (seen on
+    the loaded two-core machine, 2026-12-25: one of the two workers never came back within 60 s), which would
+    leave the module's cluster one worker short for the tests after this one."""
     from app.services.jobs import DASK_ALLOWED_FAILURES
 
-    _, dc = cluster
-    _wait_workers(dc)
-    job_id = _diagnosis(dask_client, "hidden_rider_lean")
-    key = f"ttw-job-{job_id}"
-    for _ in range(DASK_ALLOWED_FAILURES + 1):
-        _kill(dc, _worker_running(dc, key))
-    job = wait_for_job(dask_client, f"{API}/jobs/{job_id}", timeout_s=120)
-    assert job["state"] == "failed", job
-    assert job["error"]["status_code"] == 500
-    assert "died" in job["error"]["detail"] and str(DASK_ALLOWED_FAILURES + 1) in job["error"]["detail"]
-    _wait_workers(dc)
+    cl, dc = _start_cluster()
+    try:
+        client = make_client(job_engine="dask", dask_scheduler=cl.scheduler_address)
+        _wait_workers(dc)
+        job_id = _diagnosis(client, "hidden_rider_lean")
+        key = f"ttw-job-{job_id}"
+        for _ in range(DASK_ALLOWED_FAILURES + 1):
+            _kill(dc, _worker_running(dc, key))
+        job = wait_for_job(client, f"{API}/jobs/{job_id}", timeout_s=120)
+        assert job["state"] == "failed", job
+        assert job["error"]["status_code"] == 500
+        assert "died" in job["error"]["detail"] and str(DASK_ALLOWED_FAILURES + 1) in job["error"]["detail"]
+    finally:
+        dc.close()
+        cl.close()
 
 
 def test_a_job_left_running_by_a_stopped_service_is_failed_at_the_next_start(make_client, make_settings, cluster):
