@@ -124,10 +124,11 @@ def label_modes(model, features: Sequence[ModeFeatures]) -> list[str | None]:
             return float(np.mean(np.abs(features[k].eigenvalues.imag)))
 
         take(osc_l, mean_freq, "weave", largest=False, require=body_lat)
+
     def oscillatory_magnitude(k):
         # Mean |lambda| where the branch is oscillatory: where a pair has turned into two real roots, which
-        # of the two a tracked branch follows is a tie that rounding breaks (seen: a branch of the rear
-        # wobble ending at -22 1/s on one machine and at -1275 1/s on another, 2026-12-25).
+        # of the two a tracked branch follows is a tie that rounding breaks (seen 2026-12-25 with numpy 2.4.6
+        # on an AMD EPYC: the rear wobble's branch ended at -22 1/s for the 46 mm set, at -1275 1/s for 29 mm).
         e = features[k].eigenvalues
         osc = np.abs(e.imag) > 1e-6 * np.maximum(np.abs(e), 1.0)
         return float(np.mean(np.abs(e[osc]))) if osc.any() else np.inf
