@@ -230,8 +230,8 @@ def _marked(args: tuple[str, int]) -> int:
 
 def test_a_cancelled_parallel_map_stops_its_pieces(cluster, tmp_path):
     """Counted, not timed: the pieces that ran leave a file each; after the cancellation at the first
-    completion at most the pieces already running (4 slots: 2 workers x 2 threads) and the few started
-    before the scheduler took the cancel may finish, out of 40."""
+    completion at most the pieces already running (2 slots: 2 workers x 1 thread, the calling task having
+    left its own) and the few started before the scheduler took the cancel may finish, out of 40."""
     _, dc = cluster
     folder = str(tmp_path)
 
