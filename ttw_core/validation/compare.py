@@ -9,7 +9,8 @@ logs) is estimated by least squares (:mod:`.jointfit`). Reported:
   :func:`ttw_core.fitting.window.free_decay_window`: the same samples for every
   model), both about their mean;
 * per mode: the automatic Eq. 9 fit of the log (:func:`ttw_core.fitting.fit_log`:
-  its own free-decay window, real terms, delta and phi_l jointly) against the
+  its own free-decay window, real terms, delta and phi_l jointly; kept per log for the
+  next comparison, :mod:`.logfits`) against the
   model's eigenvalue at the log's speed, their difference and its z-score
   (significant when |z| > 3). The z-scores use the fit's standard errors, which
   come from an AR noise model fitted with the poles (:mod:`ttw_core.fitting.noise`),
@@ -31,12 +32,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..fitting import fit_log
 from ..fitting.window import free_decay_window
 from ..io.logs import TrackLog
 from ..models.base import Model
 from ..stability import eigen_sweep
 from .jointfit import DEFAULT_CHANNELS, JointFitResult, PulseEstimate, fit_logs
+from .logfits import automatic_fit
 from .parameters import resolve
 from .residuals import SpectrumPeak, ljung_box, spectrum_peaks
 
@@ -225,11 +226,8 @@ def mode_comparisons(model: Model, log: TrackLog) -> list[ModeComparison]:
     """Each resolved mode of the log's automatic Eq. 9 fit against the model's nearest oscillatory eigenvalue
     at the log's speed: the differences in frequency [Hz] and real part [1/s] over the fit's standard errors
     (z-scores; significant when either |z| > ``Z_SIGNIFICANT``). Empty when the log does not fit."""
-    try:
-        fit = fit_log(log)
-    except (ValueError, RuntimeError):   # a log too short or too noisy for Eq. 9: no pole comparison
-        return []
-    if not fit.converged:
+    fit = automatic_fit(log)   # kept per log: it does not depend on the model
+    if fit is None or not fit.converged:   # a log too short or too noisy for Eq. 9: no pole comparison
         return []
     try:
         sweep = eigen_sweep(model, [log.speed_mps], critical_speeds=False)

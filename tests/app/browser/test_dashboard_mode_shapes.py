@@ -65,8 +65,10 @@ def test_speed_out_of_range_is_shown_next_to_the_field(dash):
     assert "km/h" in dash.text("#ms-form .field-error")
 
 
-@pytest.mark.parametrize("preset, coordinates", [("meijaard2007_benchmark", {"phi", "delta"}),
-                                                 ("ttw16_ct29", {"phi", "delta", "tilt_lever"})])
+@pytest.mark.parametrize("preset, coordinates", [
+    ("meijaard2007_benchmark", {"phi", "delta"}),
+    # slow set: the multibody model's views are in the default run's test_dashboard_multibody.py
+    pytest.param("ttw16_ct29", {"phi", "delta", "tilt_lever"}, marks=pytest.mark.slow)])
 def test_other_models(dash, preset, coordinates):
     """The Whipple bicycle (two coordinates) and the 16-DOF multibody model draw too, with their own coordinates."""
     page = dash.page

@@ -26,7 +26,9 @@ STUDIES = ["hidden_steering_coulomb_friction", "multibody_truth"]
 WOBBLE_NOT_COMPARED = {"multibody_truth"}
 
 
-@pytest.mark.parametrize("study", STUDIES)
+@pytest.mark.parametrize("study", [
+    # the default run takes one study (13 s of worker time each on the two-core AMD EPYC, 2026-12-25)
+    pytest.param(STUDIES[0], marks=pytest.mark.slow), STUDIES[1]])
 def test_per_mode_table_is_filled(dash, study):
     server = dash.server
     if not (server.has("get", "/studies") and server.has("post", "/comparisons")):

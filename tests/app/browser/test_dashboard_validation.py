@@ -15,11 +15,12 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(150)]
 
 STUDY = "steer_damping_mismatch"
-#: Two effects keep the diagnosis short; rider_arms makes the criterion worse on this study (+6748, measured
+#: One effect keeps the diagnosis short; rider_arms makes the criterion worse on this study (+6748, measured
 #: 2026-12-15), so the ranking holds a rejected candidate.
-EFFECTS = ("tyre_relaxation_lag", "rider_arms")
-#: Recalibrations asked for (the default, every parameter the preset declares uncertain, is twelve more fits).
-RECALIBRATE = ("steer_damping_Nms_per_rad", "Jp1_kgm2")
+EFFECTS = ("rider_arms",)
+#: Recalibrations asked for (the default, every parameter the preset declares uncertain, is twelve more fits;
+#: the REST loop, test_api_validation.py, has the truth compete with two of them).
+RECALIBRATE = ("steer_damping_Nms_per_rad",)
 
 
 def _items(body):
@@ -57,8 +58,8 @@ def test_diagnosis_of_a_shipped_study_verdict_accept_and_error_history(dash, con
     assert all(1 <= g[2] <= 3 for g in groups)
     dash.wait_plot("#val-windows")
 
-    # two recalibrations and two effects compete (every candidate is another joint fit over the five logs;
-    # four keep the run short)
+    # a recalibration and an effect compete (every candidate is another joint fit over the five logs;
+    # two keep the run short)
     page.click("#diag-effects-none")
     for effect in EFFECTS:
         page.check(f"#diag-effects input[value='{effect}']")

@@ -151,8 +151,10 @@ def test_a_job_survives_the_death_of_its_worker(dask_client, cluster):
     _wait_workers(dc)
 
 
+@pytest.mark.slow
 def test_a_job_whose_workers_keep_dying_fails_and_says_so(make_client):
-    """On a cluster of its own: a nanny whose worker is SIGKILLed again while it restarts may give up (seen on
+    """Slow set (about 15 s of worker time with its own cluster); the default run keeps the one-death case,
+    ``test_a_job_survives_the_death_of_its_worker``. On a cluster of its own: a nanny whose worker is SIGKILLed again while it restarts may give up (seen on
     the loaded two-core machine, 2026-12-25: one of the two workers never came back within 60 s), which would
     leave the module's cluster one worker short for the tests after this one."""
     from app.services.jobs import DASK_ALLOWED_FAILURES

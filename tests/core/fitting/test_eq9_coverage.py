@@ -106,14 +106,17 @@ def _realistic_coverage(n_seeds: int, noise: str, seed0: int = 0):
 
 @pytest.mark.parametrize("noise", ["white", "ar1"])
 def test_realistic_logs_95_percent_intervals_small(noise):
-    """Default run: 15 logs; every interval must cover the truth on at least 9 (plain least-squares errors on
-    AR(1) noise covered 34-38 %; the measured coverage over 200 logs is in the slow test)."""
-    cover = _realistic_coverage(15, noise, seed0=500)
+    """Default run: 10 logs; every interval must cover the truth on at least 6 (plain least-squares errors on
+    AR(1) noise covered 34-38 %; the measured coverage over 200 logs is in the slow test). With a true coverage
+    of 0.85, fewer than 6 of 10 happens with probability 0.0014 per interval."""
+    cover = _realistic_coverage(10, noise, seed0=500)
     assert np.all(cover >= 0.6), cover
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", [
+    # Measured 2026-12-25 over 200 logs (frequency / decay rate), with Nielsen's damping update of the least squares
+    # (ttw_core.fitting.varpro): weave 96 / 95 %, wobble 91.5 / 94 %.
     # Measured 2026-12-15 over 200 logs (frequency / decay rate), after the stall rule of the least squares
     # (ttw_core.fitting.varpro.STALL_CHI2): weave 95.5 / 94.5 %, wobble 91.5 / 94 %; before it 94.5 / 93.5 %,
     # 90.5 / 93.5 %. Before the ADC-aware noise level (ttw_core.fitting.window.noise_sigma) 93 / 87.5 %, 90 / 92 %:
@@ -122,7 +125,8 @@ def test_realistic_logs_95_percent_intervals_small(noise):
     "white",
     pytest.param("ar1", marks=pytest.mark.xfail(
         strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over 200 logs "
-                            "after the stall rule (frequency / decay rate): weave 90 / 90 %, wobble 92 / 84.5 % "
+                            "after the stall rule (frequency / decay rate): weave 90 / 90 %, wobble 92 / 84.5 %; "
+                            "2026-12-25 with Nielsen's damping update: weave 90 / 89.5 %, wobble 93.5 / 85.5 % "
                             "(before it 88.5 / 89.5, 93.5 / 83.5 %; with the BIC's real terms 79.5 / 85.5, "
                             "90.5 / 70 %: the omitted fast real root, test_eq9_real_terms.py). Not the ADC: "
                             "unquantised, with the true order and window (60 logs), the wobble decay rate's "

@@ -96,9 +96,9 @@ def test_whiteness_false_alarm_rate(study):
     assert white.mean() >= 0.95
 
 
-@seed_counts(10, 40)
+@seed_counts(5, 40)
 def test_order_selection_picks_two_modes(n_seeds):
-    """BIC picks K = 2 on >= 95 % of the records (40 seeds in the slow set; 10 in the default run, where it
+    """BIC picks K = 2 on >= 95 % of the records (40 seeds in the slow set; 5 in the default run, where it
     must be every record)."""
     ks = []
     for seed in range(n_seeds):

@@ -33,13 +33,15 @@ def success_rate(flags):
     return flags.mean()
 
 
-def test_two_modes_ten_percent_apart():
-    """Criterion: both modes matched in >= 95 % of 40 seeds; scatter no worse than 1.6x the bound."""
+@seed_counts(20, 40)
+def test_two_modes_ten_percent_apart(n_seeds):
+    """Criterion: both modes matched in >= 95 % of 40 seeds (the default run: 20); scatter no worse than 1.6x
+    the bound."""
     modes = [WEAVE, CLOSE]
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T5, sd, nb=1)
     ok, est = [], []
-    for seed in range(40):
+    for seed in range(n_seeds):
         fit = fit_decay(noisy(modes, T5, seed, sd), time_s=T5, n_modes=2)
         ok.append(matches(modes, fit.modes, bound))
         est.append([m.frequency_hz for m in fit.modes] + [m.decay_rate_per_s for m in fit.modes])
@@ -50,10 +52,10 @@ def test_two_modes_ten_percent_apart():
     assert np.all(ratio < 1.6), ratio
 
 
-@seed_counts(10, 20)
+@seed_counts(5, 20)
 def test_two_close_modes_order_chosen_automatically(n_seeds):
     """Criterion: K = 2 chosen and both matched in >= 90 % of 20 seeds (a merged single mode is the failure);
-    the default run, 10 seeds."""
+    the default run, 5 seeds (all of them)."""
     modes = [WEAVE, CLOSE]
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T5, sd, nb=1)
@@ -107,12 +109,13 @@ def impulse_record(seed):
     return t, y, clean, sd
 
 
-def test_impulse_inside_the_record_with_the_automatic_window():
+@seed_counts(15, 30)
+def test_impulse_inside_the_record_with_the_automatic_window(n_seeds):
     """Criterion: the auto window starts after the hit ended (t >= 1.04 s) and within 0.2 s of it, and the
-    modes are matched in >= 95 % of 30 seeds; the bound is computed for each seed's window, with the true
+    modes are matched in >= 95 % of 30 seeds (the default run: 15); the bound is computed for each seed's window, with the true
     amplitudes and phases at its start (least squares on the noiseless free decay)."""
     ok = []
-    for seed in range(30):
+    for seed in range(n_seeds):
         t, y, clean, sd = impulse_record(seed)
         log = TrackLog(t, {"steer_angle": y}, speed_mps=77 / 3.6, castor_trail_m=0.029)
         fit = fit_log(log)
@@ -134,11 +137,11 @@ def test_impulse_inside_the_record_with_the_automatic_window():
     assert success_rate(ok) >= 0.95
 
 
-@seed_counts(8, 20)
+@seed_counts(4, 20)
 @pytest.mark.parametrize("modes", [[WEAVE], [WEAVE, WOBBLE], [WEAVE, THIRD, WOBBLE]], ids=["1", "2", "3"])
 def test_unknown_order_is_chosen(modes, n_seeds):
     """Criterion: the true K (1, 2 or 3) chosen by BIC and every mode matched in >= 95 % of 20 seeds; the
-    default run, 8 seeds (all of them)."""
+    default run, 4 seeds (all of them)."""
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T5, sd, nb=1)
     ok = []
@@ -151,9 +154,10 @@ def test_unknown_order_is_chosen(modes, n_seeds):
 T_SHORT = np.arange(250) * DT      # 0.25 s: half a weave period
 
 
-def test_short_record_says_not_resolved():
+@seed_counts(20, 40)
+def test_short_record_says_not_resolved(n_seeds):
     """Criterion (0.25 s record, 2 modes asked for): the 8 Hz mode resolved and matched in >= 95 % of
-    40 seeds, and the 2 Hz mode never reported as resolved. The bound shows why: over 0.25 s the weave's
+    40 seeds (the default run: 20), and the 2 Hz mode never reported as resolved. The bound shows why: over 0.25 s the weave's
     frequency is known only to ~30 % and its decay rate to ~7 1/s, the wobble's to ~1.5 % and ~0.8 1/s."""
     modes = [WEAVE, WOBBLE]
     sd = noise_sd_2pct(modes, T5)
@@ -161,7 +165,7 @@ def test_short_record_says_not_resolved():
     assert bound[0][0] / WEAVE.f_hz > 0.2 and bound[0][1] > 3.0
     assert bound[1][0] / WOBBLE.f_hz < 0.03
     fast_ok = []
-    for seed in range(40):
+    for seed in range(n_seeds):
         fit = fit_decay(noisy(modes, T_SHORT, seed, sd), time_s=T_SHORT, n_modes=2)
         slow_claims = [m for m in fit.modes if m.resolved and m.frequency_hz < 5.0]
         assert not slow_claims, [(m.frequency_hz, m.decay_rate_per_s) for m in slow_claims]
@@ -172,10 +176,10 @@ def test_short_record_says_not_resolved():
     assert success_rate(fast_ok) >= 0.95
 
 
-@seed_counts(10, 20)
+@seed_counts(5, 20)
 def test_short_record_with_automatic_order_reports_no_wrong_number(n_seeds):
     """Criterion: with K chosen automatically, every mode reported as resolved matches a true mode within
-    5 CRLB sd, in every one of 20 seeds (the default run: 10)."""
+    5 CRLB sd, in every one of 20 seeds (the default run: 5)."""
     modes = [WEAVE, WOBBLE]
     sd = noise_sd_2pct(modes, T5)
     bound = crlb([modes], T_SHORT, sd, nb=1)

@@ -126,7 +126,7 @@ def test_realistic_ar1_noise_logs_54():
 
     The count of successes among the 26 logs that do not carry both modes depends on rounding: 41 on the
     machine of 2026-12-15, 40 on an AMD EPYC with numpy 2.4.6 and OpenBLAS 0.3.31 (2026-12-25), the carried
-    28 succeeding on both. The guard is the carried logs (``bad == []``) and a floor two below the first count."""
+    28 succeeding on both; 41 on the AMD EPYC with Nielsen's damping update of the least squares (2026-12-25). The guard is the carried logs (``bad == []``) and a floor two below the first count."""
     bad, ok, _ = _assess(log_set(54, seed=0, noise="ar1"))
     assert bad == [], bad
     assert ok >= 39, ok

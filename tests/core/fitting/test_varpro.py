@@ -41,9 +41,12 @@ def _minpack_gain(Y: np.ndarray, theta: np.ndarray) -> float:
     return float(r0 @ r0 - r.fun @ r.fun)
 
 
-# (seed, start rate of the real term [1/s]): stalls found on this record (2026-12-15), some at the cap (60
-# iterations) while creeping along the real term's rate, some with no acceptable step.
-STALLS = [(42, -0.5), (44, 0.3), (47, 80.0), (56, 3.0), (57, 0.3), (59, 0.3)]
+# (seed, start rate of the real term [1/s]): stalls on this record under Nielsen's damping update, both at the
+# cap (60 iterations) while creeping along the real term's rate: the only two among seeds 0-99 and start rates
+# -2, -0.5, 0.3, 3, 10, 30 and 80 1/s (searched 2026-12-25).
+STALLS = [(60, 3.0), (90, 0.3)]
+#: Stalls of the factor-of-ten damping rule (found 2026-12-15), some at the cap, some with no acceptable step.
+OLD_STALLS = [(42, -0.5), (44, 0.3), (47, 80.0), (56, 3.0), (57, 0.3), (59, 0.3)]
 
 
 @pytest.mark.parametrize("seed,rate", STALLS)
@@ -55,6 +58,17 @@ def test_a_stall_at_a_flat_optimum_counts_as_converged(seed, rate, monkeypatch):
     # the stall rule is what decides: without it the same iteration is reported as not converged
     monkeypatch.setattr(varpro, "STALL_CHI2", 0.0)
     assert not varpro.solve(Y, DT, SPEC, _start(rate)).converged
+
+
+@pytest.mark.parametrize("seed,rate", OLD_STALLS)
+def test_the_stalls_of_the_factor_of_ten_damping_now_converge_at_the_optimum(seed, rate, monkeypatch):
+    """Nielsen's gain-ratio update of the damping reaches these optima by the ordinary stopping test (no stall
+    rule needed), at MINPACK's optimum."""
+    monkeypatch.setattr(varpro, "STALL_CHI2", 0.0)
+    Y = _record(seed)
+    sol = varpro.solve(Y, DT, SPEC, _start(rate))
+    assert sol.converged
+    assert _minpack_gain(Y, sol.theta) < 1e-2
 
 
 @pytest.mark.parametrize("max_iter", [2, 4])

@@ -1,5 +1,10 @@
-"""Small, fast diagnosis cases (recalibration candidates only); the studies with
-hidden effects are in test_studies.py."""
+"""Diagnosis cases with recalibration candidates only; the studies with hidden effects are in
+test_studies.py.
+
+``test_control_is_adequate`` and ``test_parameter_mismatch_asks_for_recalibration`` try every parameter the
+preset declares uncertain (33 s of worker time on the two-core AMD EPYC, 2026-12-25): they are in the slow set.
+Their smaller versions in the default run are the reduced diagnoses of the same two studies
+(tests/core/validation/test_diagnose_studies.py, ``control`` and ``steer_damping_mismatch``)."""
 
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ def mismatch():
     return S.vehicle_model(spec), S.generate(spec)
 
 
+@pytest.mark.slow
 def test_control_is_adequate(control):
     model, logs = control
     d = diagnose(model, logs, effects=[])
@@ -31,6 +37,7 @@ def test_control_is_adequate(control):
     json.dumps(d.to_dict())
 
 
+@pytest.mark.slow
 def test_parameter_mismatch_asks_for_recalibration(mismatch):
     model, logs = mismatch
     d = diagnose(model, logs, effects=[])

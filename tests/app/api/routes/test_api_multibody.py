@@ -164,13 +164,16 @@ def test_comparison_and_diagnosis_of_a_multibody_vehicle(client):
     assert fit["values"]["steer_damping_Nms_per_rad"] == pytest.approx(17.0, rel=0.1)
 
 
+@pytest.mark.slow
 def test_move_to_the_multibody_model_end_to_end(client):
     """The shipped study ``multibody_truth``: logs of the 16-DOF model (nonlinear, Radau), the vehicle
     under test the equivalent model. Load -> compare -> diagnose -> the move to ttw_multibody ranks
     first -> accept -> the vehicle is a multibody vehicle and the error in the history falls.
 
     Reduced diagnosis: the move (and its rigid-frame variant) against the strongest rivals of the
-    full diagnosis (README: rider_arms, C1alpha_per_load)."""
+    full diagnosis (README: rider_arms, C1alpha_per_load). Slow set (28 s of worker time); in the default run
+    the same study's reduced diagnosis names the move (tests/core/validation/test_diagnose_studies.py) and
+    ``test_comparison_and_diagnosis_of_a_multibody_vehicle`` takes a multibody vehicle through the API."""
     from ttw_core.validation.studies import load_study_meta
 
     meta = load_study_meta("multibody_truth")

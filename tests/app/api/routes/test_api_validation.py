@@ -99,14 +99,14 @@ def test_studies_listing_and_loading(client):
 
 def test_recalibration_loop_end_to_end(client):
     """Logs from a truth with another steering damping: compare, diagnose (job), accept,
-    and watch the error fall in the history. The diagnosis tries the truth against two declared
-    parameters (every declared one, with every effect, is the slow set's full diagnosis of this study)."""
+    and watch the error fall in the history. The diagnosis tries the truth against one declared
+    parameter (every declared one, with every effect, is the slow set's full diagnosis of this study)."""
     vid, log_ids = _upload_study(client, "steer_damping_mismatch")
     cmp0 = client.post(f"{API}/comparisons", json={"vehicle_id": vid})
     assert cmp0.status_code == 201, cmp0.text
     before = cmp0.json()["total_error"]
     assert cmp0.json()["result"]["failures"]
-    request = {"vehicle_id": vid, "effects": [], "recalibrate": ["steer_damping_Nms_per_rad", "Jp1_kgm2", "Jx_kgm2"]}
+    request = {"vehicle_id": vid, "effects": [], "recalibrate": ["steer_damping_Nms_per_rad", "Jp1_kgm2"]}
     r = client.post(f"{API}/diagnoses", json=request)
     assert r.status_code == 202, r.text
     job = wait_for_job(client, r.json()["status_url"], timeout_s=120)

@@ -11,7 +11,7 @@ by the linear ZOH/FOH recursion on sampled torque.
 The default run takes this loop on the control (``adequate``) and on one hidden-effect study
 (``add_effect``), with the expected candidate and a rival or two (``LOOP``); the same loop for a
 recalibration is test_api_validation.py::test_recalibration_loop_end_to_end and for a model move
-test_api_multibody.py::test_move_to_the_multibody_model_end_to_end. The reduced diagnosis of every study
+test_api_multibody.py::test_move_to_the_multibody_model_end_to_end (slow set). The reduced diagnosis of every study
 (the expected candidate against its strongest rivals) is tests/core/validation/test_diagnose_studies.py.
 The full diagnosis of every study (every registered effect, every declared parameter), on all its logs,
 through the REST API, is marked ``slow``.
