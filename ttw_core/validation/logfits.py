@@ -7,8 +7,10 @@ on the same logs: the comparison a user runs first, the baseline of the diagnosi
 version an accepted candidate makes, every later comparison of another version. Each costs about 1.4 s per
 log on the two-core machine of 2026-12-25 (five logs: 7 s).
 
-The last :data:`CACHE_SIZE` fits are kept per process, keyed by the log's content (:func:`log_digest`:
-time base, channels, speed, trail and name), so a log read again from a file or a database finds its fit.
+The last :data:`CACHE_SIZE` fits, and at most :data:`CACHE_BYTES` of their arrays, are kept per process, keyed by
+the log's content (:func:`log_digest`: time base, channels, speed, trail and name), so a log read again from a file
+or a database finds its fit. A fit holds its window's samples, fitted signal and residual (about 30 bytes per sample
+and channel), so a 50 MB upload's fit is tens of megabytes: one larger than the byte bound is not kept.
 An explicit LRU rather than :func:`functools.lru_cache`: the key must be the content digest, and the cache
 must not hold the logs themselves (a long log is megabytes); only the frozen :class:`FitResult` is kept.
 """
@@ -24,13 +26,22 @@ import numpy as np
 from ..fitting import FitResult, fit_log
 from ..io.logs import TrackLog
 
-__all__ = ["CACHE_SIZE", "automatic_fit", "clear", "log_digest"]
+__all__ = ["CACHE_BYTES", "CACHE_SIZE", "automatic_fit", "clear", "fit_bytes", "log_digest"]
 
 #: Fits kept per process.
 CACHE_SIZE = 64
+#: Bytes of the kept fits' arrays per process.
+CACHE_BYTES = 64 * 2 ** 20
 
 _lock = threading.Lock()
-_fits: "OrderedDict[str, FitResult | None]" = OrderedDict()
+_fits: "OrderedDict[str, tuple[FitResult | None, int]]" = OrderedDict()
+
+
+def fit_bytes(fit: FitResult | None) -> int:
+    """Bytes of the numpy arrays a fit holds (its samples, fitted signal, residual, ...)."""
+    if fit is None:
+        return 0
+    return sum(v.nbytes for v in vars(fit).values() if isinstance(v, np.ndarray))
 
 
 def log_digest(log: TrackLog) -> str:
@@ -51,15 +62,18 @@ def automatic_fit(log: TrackLog) -> FitResult | None:
     with _lock:
         if key in _fits:
             _fits.move_to_end(key)
-            return _fits[key]
+            return _fits[key][0]
     try:
         fit: FitResult | None = fit_log(log)
     except (ValueError, RuntimeError):
         fit = None
+    size = fit_bytes(fit)
+    if size > CACHE_BYTES:
+        return fit
     with _lock:
-        _fits[key] = fit
+        _fits[key] = (fit, size)
         _fits.move_to_end(key)
-        while len(_fits) > CACHE_SIZE:
+        while len(_fits) > CACHE_SIZE or sum(b for _, b in _fits.values()) > CACHE_BYTES:
             _fits.popitem(last=False)
     return fit
 

@@ -4,6 +4,7 @@ for other content, bounded, and a comparison with it equals one without it."""
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -25,14 +26,15 @@ def empty_cache():
 
 @pytest.fixture
 def counted(monkeypatch):
-    """fit_log replaced by a counter that returns a token per call (no fitting)."""
+    """fit_log replaced by a counter that returns a token per call (no fitting), holding an array of 8 bytes per
+    sample of the log."""
     calls = []
 
     def fake(log):
         calls.append(log)
         if log.n_samples < 300:
             raise ValueError("too short")
-        return ("fit", len(calls))
+        return SimpleNamespace(call=len(calls), residual=np.zeros(log.n_samples))
 
     monkeypatch.setattr(logfits, "fit_log", fake)
     return calls
@@ -66,7 +68,7 @@ def test_other_content_is_fitted_anew(counted, change):
     else:
         other = TrackLog(base.time_s, {"tilt_lever_angle": y}, speed_mps=20.0, castor_trail_m=0.029, name="a")
     assert logfits.log_digest(other) != logfits.log_digest(base)
-    assert logfits.automatic_fit(base) != logfits.automatic_fit(other)
+    assert logfits.automatic_fit(base).call != logfits.automatic_fit(other).call
     assert len(counted) == 2
 
 
@@ -102,3 +104,31 @@ def test_a_comparison_with_the_kept_fit_equals_one_without_it():
     logfits.clear()
     fresh = mode_comparisons(second, log)
     assert fresh and kept == fresh
+
+
+def test_the_cache_is_bounded_in_bytes(counted, monkeypatch):
+    """Fits of 500 samples hold 4000 bytes here: a bound of 10 000 bytes keeps two, and a fit above the bound is
+    returned but not kept."""
+    monkeypatch.setattr(logfits, "CACHE_BYTES", 10_000)
+    a, b, c = _log(0), _log(1), _log(2)
+    for log in (a, b, c):
+        logfits.automatic_fit(log)
+    assert len(counted) == 3
+    logfits.automatic_fit(a)          # evicted by c
+    assert len(counted) == 4
+    logfits.automatic_fit(c)
+    assert len(counted) == 4
+    big = _log(3, n=2000)             # 16 000 bytes
+    assert logfits.automatic_fit(big).residual.nbytes == 16_000
+    logfits.automatic_fit(_log(3, n=2000))
+    assert len(counted) == 6
+    logfits.automatic_fit(c)          # still kept: the big fit displaced nothing
+    assert len(counted) == 6
+
+
+def test_a_real_fit_reports_its_bytes():
+    log = read_log(EXAMPLE.read_bytes(), format="csv")
+    fit = logfits.automatic_fit(log)
+    n = int(np.count_nonzero((log.time_s >= fit.window[0] - 1e-9) & (log.time_s <= fit.window[1] + 1e-9)))
+    assert logfits.fit_bytes(fit) >= 8 * n * 3    # at least the window's time, observed and residual
+    assert logfits.fit_bytes(None) == 0
