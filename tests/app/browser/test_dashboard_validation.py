@@ -19,7 +19,7 @@ STUDY = "steer_damping_mismatch"
 #: 2026-12-15), so the ranking holds a rejected candidate.
 EFFECTS = ("rider_arms",)
 #: Recalibrations asked for (the default, every parameter the preset declares uncertain, is twelve more fits;
-#: the REST loop, test_api_validation.py, has the truth compete with two of them).
+#: the REST loop, test_api_validation.py, has the truth compete with one of them, Jp1_kgm2).
 RECALIBRATE = ("steer_damping_Nms_per_rad",)
 
 
