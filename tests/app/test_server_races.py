@@ -82,7 +82,8 @@ def test_concurrent_accepts_of_one_diagnosis_make_exactly_one_version(server):
     assert status == 201, study
     vid = study["vehicle_id"]
     status, acc = server.request("POST", "/diagnoses", {"vehicle_id": vid, "effects": [],
-                                                         "recalibrate": ["steer_damping_Nms_per_rad"]})
+                                                         "recalibrate": ["steer_damping_Nms_per_rad"],
+                                                         "log_ids": study["log_ids"][:3]})
     assert status == 202, acc
     job = _wait(server, acc["status_url"])
     assert job["state"] == "succeeded", job

@@ -56,9 +56,12 @@ def dask_client(make_client, cluster):
     return make_client(job_engine="dask", dask_scheduler=cl.scheduler_address)
 
 
-def _diagnosis(client, study: str = "steer_damping_mismatch", **body) -> str:
+def _diagnosis(client, study: str = "steer_damping_mismatch", n_logs: int | None = None, **body) -> str:
+    """Start a diagnosis of a shipped study (of its first ``n_logs`` logs when given); the job's id."""
     loaded = client.post(f"{API}/studies/{study}/load", json={})
     assert loaded.status_code == 201, loaded.text
+    if n_logs is not None:
+        body["log_ids"] = loaded.json()["log_ids"][:n_logs]
     r = client.post(f"{API}/diagnoses", json={"vehicle_id": loaded.json()["vehicle_id"], "effects": [],
                                               "recalibrate": ["steer_damping_Nms_per_rad"], **body})
     assert r.status_code == 202, r.text
@@ -92,7 +95,7 @@ def _wait_workers(dask_client_, n: int = 2, timeout_s: float = 60.0) -> None:
 
 def test_a_diagnosis_through_the_rest_api_runs_on_the_cluster(dask_client, cluster):
     _, dc = cluster
-    job_id = _diagnosis(dask_client)
+    job_id = _diagnosis(dask_client, n_logs=3)
     worker = _worker_running(dc, f"ttw-job-{job_id}")
     assert worker in dc.scheduler_info(n_workers=-1)["workers"]
     job = wait_for_job(dask_client, f"{API}/jobs/{job_id}", timeout_s=240)
@@ -134,7 +137,7 @@ def test_a_parameter_study_through_the_rest_api_spreads_its_points_over_both_wor
 def test_a_job_survives_the_death_of_its_worker(dask_client, cluster):
     _, dc = cluster
     _wait_workers(dc)
-    job_id = _diagnosis(dask_client, "control")
+    job_id = _diagnosis(dask_client, "control", n_logs=4)
     first = _worker_running(dc, f"ttw-job-{job_id}")
     deadline = time.monotonic() + 60
     while dask_client.get(f"{API}/jobs/{job_id}").json()["state"] != "running" and time.monotonic() < deadline:

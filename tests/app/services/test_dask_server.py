@@ -59,7 +59,8 @@ def test_the_default_server_runs_a_diagnosis_on_its_own_cluster_and_a_killed_ser
         status, study = _request(port, "POST", "/studies/steer_damping_mismatch/load", {})
         assert status == 201, study
         body = {"vehicle_id": study["vehicle_id"], "effects": [], "recalibrate": ["steer_damping_Nms_per_rad"]}
-        status, acc = _request(port, "POST", "/diagnoses", body)
+        # three of the study's logs: the path through the cluster is the same, the fits fewer
+        status, acc = _request(port, "POST", "/diagnoses", {**body, "log_ids": study["log_ids"][:3]})
         assert status == 202, acc
         deadline = time.monotonic() + 240
         while (job := _request(port, "GET", f"/jobs/{acc['job_id']}")[1])["state"] in ("queued", "running"):

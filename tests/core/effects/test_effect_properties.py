@@ -93,6 +93,10 @@ def test_a_zero_strength_effect_changes_nothing(others, zero, v):
         others = [e for e in others if e.name not in LAGS]
     base = build(params, others)
     with_zero = build(params, others + [get_effect(zero).zero_strength()])
+    # Away from the edge of the quasi-static lag form's range, where its mass matrix turns singular and the roots
+    # ill-conditioned: over 80 random sets the largest relative move was 6.4e-6 at 1.011 times the edge speed,
+    # 1.9e-6 at 1.02, 3.8e-7 at 1.1 and 1.5e-7 at 1.2 (measured 2026-12-25; a default run failed at the edge).
+    assume(v > 1.2 * max(base.min_speed_mps(), with_zero.min_speed_mps()))
     lb, lz = eig(base, v), eig(with_zero, v)
     scale = max(np.abs(lb).max(), 1.0)
     err = max(np.min(np.abs(lz - x)) for x in lb) / scale
@@ -106,7 +110,9 @@ def test_a_zero_strength_effect_changes_nothing(others, zero, v):
 @SETTINGS
 @given(effects=effect_sets(min_size=1), v=st.floats(5.0, 40.0))
 def test_eigenvalues_come_in_conjugate_pairs(effects, v):
-    lam = eig(build(P29, effects), v)
+    model = build(P29, effects)
+    assume(v > 1.01 * model.min_speed_mps())
+    lam = eig(model, v)
     assert np.all(np.isfinite(lam))
     a = np.sort_complex(lam)
     b = np.sort_complex(lam.conj())

@@ -133,7 +133,16 @@ def test_realistic_logs_95_percent_intervals_small(noise):
                             "z-scores have mean -0.34 and sd 1.21. Not the interval's shape: profile-likelihood "
                             "intervals (100 logs) are 1.00-1.01 times as wide as the Wald ones and cover no better. "
                             "Seeds 0-99: R = 1 on 29 logs (the fast root left out; wobble decay mean z -1.25), "
-                            "R = 2 on 71 (z sd 1.41; the second, slow real term nearly collinear with the drift)")),
+                            "R = 2 on 71 (z sd 1.41; the second, slow real term nearly collinear with the drift). "
+                            "2026-12-25, second session, with the true order (K = 2, R = 2) and the automatic "
+                            "window: decay-rate z sd weave 1.27 / wobble 1.35 (100 logs); unquantised 1.11 / 1.29 "
+                            "(60); unquantised with the true AR coefficient 1.03 / 1.18 (80); white noise at 2 and "
+                            "4 times the level, unquantised: wobble 1.28 / 1.15, coverage 88 % (100 each): a "
+                            "low-information effect, not one of the AR model. The fast real term (truth 31.1 1/s) "
+                            "has a median relative SE of 0.89; where its rate ends more than 2 SE from the truth "
+                            "(31 % of fits) the wobble decay z sd is 1.71, elsewhere 0.99. A multi-start over the "
+                            "real rates (6 starts each, 41 logs) lowers the optimum on 10 logs and covers no "
+                            "better (95.1 -> 92.7 %)")),
 ])
 def test_realistic_logs_95_percent_intervals_200_seeds(noise):
     cover = _realistic_coverage(200, noise)

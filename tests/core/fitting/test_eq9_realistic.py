@@ -132,16 +132,19 @@ def test_realistic_ar1_noise_logs_54():
     assert ok >= 39, ok
 
 
-def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave():
+@pytest.mark.parametrize("every", [pytest.param(1, marks=pytest.mark.slow, id="12_logs"),
+                                   pytest.param(2, id="6_logs")])
+def test_joint_fit_of_delta_and_tilt_lever_helps_the_weave(every):
     """Both channels by default, with shared poles: the joint fit's weave decay rate is more precise
     (median standard error) than delta's alone or phi_l's alone, and right (median error below 10 %).
     Measured 2026-12-15 over these 12 logs at 40-95 km/h: median decay-rate error 1.0 % joint, 1.5 % delta,
     3.1 % phi_l; median standard error 0.044, 0.056 and 0.082 1/s. Over 3 logs the median rested on one log
     (ttw_ct15 at 40 km/h) whose joint fit keeps an undetermined nuisance real term (19.5 +- 46 1/s) in its
-    1.4 s window: weave decay-rate SE 0.165 against 0.043 with R = 1."""
+    1.4 s window: weave decay-rate SE 0.165 against 0.043 with R = 1. The default run takes every second log
+    (6 logs; the slow set all 12)."""
     errs = {"joint": [], "steer_angle": [], "tilt_lever_angle": []}
     ses = {k: [] for k in errs}
-    for log, truth in log_set(12, seed=303, speeds_kmh=(40.0, 95.0)):
+    for log, truth in log_set(12, seed=303, speeds_kmh=(40.0, 95.0))[::every]:
         for key in errs:
             fit = fit_log(log) if key == "joint" else fit_log(log, channels=[key])
             if key == "joint":
