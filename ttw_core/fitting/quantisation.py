@@ -33,10 +33,13 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.special import log_ndtr, ndtr
 
-__all__ = ["Quantiser", "detect_step", "expected_reading", "noise_sd_mle"]
+__all__ = ["GRID_TOLERANCE_STEPS", "Quantiser", "detect_step", "expected_reading", "noise_sd_mle"]
 
 #: Noise sd (in steps) above which the bias is below 1e-6 step and is not corrected.
 MAX_CORRECTED_NOISE_STEPS = 1.0
+#: Largest distance (in steps) of a quantised channel's values from its grid: a CSV in degrees with 5 decimals is off
+#: the 12-bit levels over 110 deg by up to 1.9e-4 step, with 3 decimals by up to 0.019 step; 0.5 would be no test.
+GRID_TOLERANCE_STEPS = 0.05
 #: Noise sd (in steps) assumed at least (a noise-free staircase has no smooth mean to correct towards).
 MIN_NOISE_STEPS = 0.1
 
@@ -49,12 +52,25 @@ class Quantiser:
     origin: float
 
 
-def detect_step(y: np.ndarray, *, max_levels_fraction: float = 0.5) -> Quantiser | None:
+def detect_step(y: np.ndarray, *, max_levels_fraction: float = 0.5,
+                tolerance_steps: float = GRID_TOLERANCE_STEPS) -> Quantiser | None:
     """The quantisation step of a channel whose finite values lie on a uniform grid, else None.
 
-    The step is the smallest gap between distinct values; the channel counts as
-    quantised when every value lies within 1e-6 step of ``origin + j step`` and the
-    number of distinct values is at most ``max_levels_fraction`` of the samples.
+    The gaps between distinct values are whole numbers of steps: each gap is
+    counted in steps of the smallest gap, the step is the sum of the gaps over the
+    sum of their counts, and the levels are then fitted by least squares. The
+    channel counts as quantised when every value lies within ``tolerance_steps``
+    of that grid (readings printed to a file at a finite number of decimals are
+    off the ADC's levels by up to half the printed resolution:
+    :data:`GRID_TOLERANCE_STEPS`) and the number of distinct values is at most
+    ``max_levels_fraction`` of the samples.
+
+    >>> import numpy as np
+    >>> step = np.radians(110.0) / 4096                  # 12 bits over 110 deg
+    >>> y = step * np.round(np.sin(np.arange(2000) / 50.0) * 20.0)
+    >>> printed = np.radians(np.round(np.degrees(y), 5))  # a CSV in degrees, 5 decimals
+    >>> float(round(detect_step(printed).step / step, 4))
+    1.0
     """
     v = np.asarray(y, dtype=float)
     v = v[np.isfinite(v)]
@@ -64,14 +80,20 @@ def detect_step(y: np.ndarray, *, max_levels_fraction: float = 0.5) -> Quantiser
     if u.size < 3 or u.size > max_levels_fraction * v.size:
         return None
     gaps = np.diff(u)
-    step = float(np.min(gaps))
+    first = float(np.min(gaps))
     span = float(u[-1] - u[0])
-    if not step > 1e-12 * max(span, 1e-300):
+    if not first > 1e-12 * max(span, 1e-300):
         return None
-    k = (u - u[0]) / step
-    if np.max(np.abs(k - np.round(k))) > 1e-6 * max(1.0, float(np.max(k))) + 1e-6:
+    counts = np.round(gaps / first)
+    if np.max(np.abs(gaps / first - counts)) > 0.25:
+        return None                                      # the gaps are not whole numbers of one step
+    k = np.concatenate([[0.0], np.cumsum(counts)])
+    step, origin = np.polyfit(k, u, 1)
+    if not step > 0.0:
         return None
-    return Quantiser(step, float(u[0]))
+    if np.max(np.abs(u - (origin + step * k))) > tolerance_steps * step + 1e-12 * max(abs(span), 1e-300):
+        return None
+    return Quantiser(float(step), float(origin))
 
 
 def expected_reading(mu: np.ndarray, quantiser: Quantiser, noise_sd: float) -> np.ndarray:

@@ -15,8 +15,8 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(150)]
 
 STUDY = "steer_damping_mismatch"
-#: One effect keeps the diagnosis short; rider_arms makes the criterion worse on this study (+6748, measured
-#: 2026-12-15), so the ranking holds a rejected candidate.
+#: One effect keeps the diagnosis short; rider_arms makes the criterion worse on this study (+6756, measured
+#: 2026-12-25 in the screenshots; +6748 on 2026-12-15), so the ranking holds a rejected candidate.
 EFFECTS = ("rider_arms",)
 #: Recalibrations asked for (the default, every parameter the preset declares uncertain, is twelve more fits;
 #: the REST loop, test_api_validation.py, has the truth compete with one of them, Jp1_kgm2).

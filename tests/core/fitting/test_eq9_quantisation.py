@@ -62,6 +62,41 @@ def test_detect_step():
     assert detect_step(np.round(y / STEP) * STEP + 0.3 * STEP).step == pytest.approx(STEP)
 
 
+@pytest.mark.parametrize("decimals", [7, 5, 3])
+def test_detect_step_on_readings_printed_in_degrees(decimals):
+    """A CSV in degrees with a few decimals is still an ADC's record: 5 decimals (the shipped studies) put the values
+    up to 2e-4 step off the 12-bit grid, 3 decimals up to 0.02 step; 1 decimal (0.1 deg, about 4 steps) is a grid
+    of its own, not the ADC's."""
+    rng = np.random.default_rng(7)
+    y = np.sin(np.arange(3000) * 0.01) * 20 * STEP + rng.normal(0, 0.5 * STEP, 3000)
+    printed = np.radians(np.round(np.degrees(np.round(y / STEP) * STEP), decimals))
+    found = detect_step(printed)
+    assert found is not None and abs(found.step / STEP - 1.0) < 1e-3, found
+    coarse = detect_step(np.radians(np.round(np.degrees(y), 1)))
+    assert coarse is not None and abs(coarse.step - math.radians(0.1)) < 1e-9
+    assert detect_step(np.radians(np.round(np.degrees(y), 6))) is None       # continuous readings, printed finely
+
+
+def test_a_log_read_back_from_its_csv_fits_as_the_log_itself(tmp_path):
+    """The realistic log written as the shipped studies are (degrees, 5 decimals) and read back: the same window,
+    the quantisation correction applied to both, the weave and the wobble within 0.05 standard errors. Before the
+    grid tolerance of 0.05 step (it was 1e-6 step) the CSV's readings were taken for unquantised ones: another
+    noise level, another window."""
+    from ttw_core.io import read_csv, write_csv
+
+    log, truth = make_log(21, "ttw_ct29", 70.0)
+    path = tmp_path / "log.csv"
+    write_csv(log, path, angle_unit="deg", float_format="%.5f")
+    back = read_csv(path)
+    a, b = fit_log(log), fit_log(back)
+    assert any("quantisation" in n for n in b.notes), b.notes
+    assert a.window == pytest.approx(b.window, abs=2e-3)
+    assert len(a.modes) == len(b.modes)
+    for ma, mb in zip(a.modes, b.modes):
+        assert abs(ma.frequency_hz - mb.frequency_hz) < 0.05 * ma.frequency_hz_se
+        assert abs(ma.decay_rate_per_s - mb.decay_rate_per_s) < 0.05 * ma.decay_rate_per_s_se
+
+
 def test_the_correction_brings_the_ct46_weave_within_tolerance():
     """ttw_ct46 at 92 km/h, AR(1) noise (the log of the 54-log set, seed 0), truth 2.58 1/s. Measured 2026-12-15:
     without the correction the weave decay rate 2.97 +- 0.14 1/s (15 % high, 2.9 SE), with it 2.73 +- 0.12 (5.9 %,
