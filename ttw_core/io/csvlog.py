@@ -225,10 +225,9 @@ def write_csv(log: TrackLog, path: str | os.PathLike | None = None, *, angle_uni
     out.write("# ttw track log\n")
     if log.name:
         out.write(f"# name: {log.name}\n")
-    # 9 decimals: km/h from m/s carries float noise (30.000000000000004), a header should not
-    out.write(f"# speed_kmh: {round(log.speed_kmh, 9)!r}\n")
+    out.write(f"# speed_kmh: {log.speed_kmh!r}\n")
     if log.castor_trail_m is not None:
-        out.write(f"# castor_trail_mm: {round(log.castor_trail_mm, 9)!r}\n")
+        out.write(f"# castor_trail_mm: {log.castor_trail_mm!r}\n")
     for line in log.notes.splitlines():
         out.write(f"# notes: {line}\n")
     out.write(",".join(header) + "\n")

@@ -218,11 +218,14 @@ class TrackLog:
 
     @property
     def speed_kmh(self) -> float:
-        return self.speed_mps * KMH_PER_MPS
+        """Speed [km/h] to 9 decimals: the m/s round trip's float noise left out (30 / 3.6 * 3.6 =
+        30.000000000000004 is 30.0), so that headers, metadata and stored rows show the speed as given."""
+        return round(self.speed_mps * KMH_PER_MPS, 9)
 
     @property
     def castor_trail_mm(self) -> float | None:
-        return None if self.castor_trail_m is None else self.castor_trail_m * 1000.0
+        """Castor trail [mm] to 9 decimals (as :attr:`speed_kmh`)."""
+        return None if self.castor_trail_m is None else round(self.castor_trail_m * 1000.0, 9)
 
     @property
     def n_samples(self) -> int:

@@ -266,7 +266,7 @@ def write_study(spec: StudySpec, directory: Path | None = None) -> Path:
         path = out / f"{log.name}.csv"
         # degrees with 5 decimals: 1e-5 deg is far below the 12-bit step of 0.027 deg
         write_csv(log, path, angle_unit="deg", float_format="%.5f")
-        files.append({"file": path.name, "speed_kmh": round(log.speed_mps * 3.6, 9)})
+        files.append({"file": path.name, "speed_kmh": log.speed_kmh})
     meta = {"name": spec.name, "description": spec.description, "preset": spec.preset,
             "expected_verdict": spec.expected_verdict, "expected_candidate": spec.expected_candidate,
             "truth_effects": [{"name": n, "parameters": v} for n, v in spec.truth_effects],

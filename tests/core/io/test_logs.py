@@ -428,3 +428,14 @@ def test_detect_impulse_accepts_arrays():
     assert a == detect_impulse(log)
     with pytest.raises(ValueError, match="channels"):
         detect_impulse(log.time_s)
+
+
+def test_speed_and_trail_in_display_units_carry_no_float_noise():
+    """30 km/h stored as 30 / 3.6 m/s reads back as 30.0, not 30.000000000000004 (headers, study metadata and stored
+    rows all take the property)."""
+    from ttw_core.io import TrackLog, write_csv
+
+    t = np.arange(300) * 1e-3
+    log = TrackLog(t, {"steer_angle": np.zeros(300)}, speed_mps=30 / 3.6, castor_trail_m=0.0029 * 10)
+    assert 30 / 3.6 * 3.6 != 30.0 and log.speed_kmh == 30.0 and log.castor_trail_mm == 29.0
+    assert "# speed_kmh: 30.0\n" in write_csv(log) and "# castor_trail_mm: 29.0\n" in write_csv(log)
