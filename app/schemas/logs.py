@@ -89,6 +89,9 @@ class FitRequest(RequestModel):
                                                                        description="Channels fitted jointly (default: every angle channel)")
     window: FitWindow | None = Field(None, description="Fit window [s] (default: the automatic free-decay window)")
     baseline: Literal["offset", "drift", "none"] = "drift"
+    robust_intervals: bool = Field(
+        True, description="Widen the modes' standard errors when a real term is weakly identified (the union of their "
+                          "intervals over the rates the data do not reject; Andrews & Cheng 2012); false: Wald errors")
     include_series: bool = Field(False, description="Also return time_s, observed, fitted_signal, residual")
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"n_modes": 2}, {}]})

@@ -291,7 +291,8 @@ def compute_log_fit(task: Task, ctx: TaskContext) -> FitOut:
     window = "auto" if opts["window"] is None else (opts["window"]["start_s"], opts["window"]["stop_s"])
     try:
         fit = fitting.fit_log(log, channels=channels, n_modes=opts["n_modes"], n_real=opts["n_real"],
-                              real_terms=opts.get("real_terms", "all_valid"), baseline=opts["baseline"], window=window)
+                              real_terms=opts.get("real_terms", "all_valid"), baseline=opts["baseline"], window=window,
+                              robust_intervals=opts.get("robust_intervals", True))
     except (ValueError, ArithmeticError) as exc:
         field = getattr(exc, "field", None)
         loc = ["body", "window"] if field == "window" or "window" in str(exc) else ["body"]

@@ -7,6 +7,7 @@ search), :mod:`.basis` (the model as a separable basis), :mod:`.pencil`
 (variable-projection least squares), :mod:`.order` (valid fits, the choice of K
 and R), :mod:`.noise` (AR noise model, prewhitening, effective sample size),
 :mod:`.whiteness` (Ljung-Box), :mod:`.rules` (the "not resolved" rule),
+:mod:`.weakid` (mode intervals robust to a weakly identified real term),
 :mod:`.assemble` (covariance and result), :mod:`.result` (frozen results),
 :mod:`.eq9` (:func:`fit_decay`, :func:`fit_log`).
 """

@@ -2,7 +2,8 @@
 
 Used by :func:`ttw_core.fitting.eq9.fit_decay`. The standard errors are
 ``s^2 (J^T J)^-1`` of the (prewhitened) weighted fit, propagated by the delta
-method, widened by ``N / N_eff`` when the (prewhitened) residual is still not white.
+method, widened by ``N / N_eff`` when the (prewhitened) residual is still not white, and for the modes
+widened to the union interval of :mod:`.weakid` when a real term is weakly identified.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from .linalg import dot, quad_form, se_of
 from .noise import effective_fraction
 from .result import FitResult, ModeEstimate, OrderSelection, RealTermEstimate, WhitenessTest
 from .rules import RESOLUTION_RULES, mode_amplitudes, mode_failures
+from .weakid import identification_statistic, kappa, mode_interval_factors, weak_terms
 from .whiteness import ljung_box
 
 __all__ = ["Solved", "assemble_result"]
@@ -142,8 +144,12 @@ def _whiteness(fit: Solved, names, lags: int, alpha: float, notes: list) -> tupl
     return test, 1.0 / frac
 
 
-def _modes(theta, L, cov, spec, names, T, dt, valid_fit, notes) -> list[ModeEstimate]:
+def _modes(theta, L, cov, spec, names, T, dt, valid_fit, notes, cov_wald=None) -> list[ModeEstimate]:
+    """The modes with standard errors from ``cov``; the "not resolved" rule reads ``cov_wald`` (the Wald covariance
+    at the estimate, before any widening for a weakly identified real term: whether the data show the mode is a
+    question of their information about it), ``cov`` when None."""
     m, p = spec.n_nonlinear, spec.n_linear
+    cov_wald = cov if cov_wald is None else cov_wald
     out = []
     for k in range(spec.n_modes):
         s_, w_ = float(theta[2 * k]), float(theta[2 * k + 1])
@@ -152,7 +158,7 @@ def _modes(theta, L, cov, spec, names, T, dt, valid_fit, notes) -> list[ModeEsti
         g_wn = np.array([s_ / wn, w_ / wn])
         g_z = np.array([w_ ** 2 / wn ** 3, -s_ * w_ / wn ** 3])
         per, snr = mode_amplitudes(L, cov, k, lambda i, c: m + c * p + i)
-        fails = mode_failures(s_, w_, c2, snr, T, dt, valid_fit)
+        fails = mode_failures(s_, w_, cov_wald[2 * k:2 * k + 2, 2 * k:2 * k + 2], snr, T, dt, valid_fit)
         note = "" if not fails else "not resolved: " + "; ".join(fails)
         se_w, se_s = se_of(c2[1, 1]), se_of(c2[0, 0])
         out.append(ModeEstimate(
@@ -204,6 +210,37 @@ def _baseline(L, cov, spec, names, which: int) -> tuple[dict, dict]:
             {nm: se_of(cov[m + c * p + i, m + c * p + i]) for c, nm in enumerate(names)})
 
 
+def _weak_identification(fit: Solved, theta, L, cov, spec, names, dt, inflation: float, notes: list) -> np.ndarray:
+    """``cov`` with the modes' rows and columns scaled to the union intervals of :mod:`.weakid` when a real term
+    is weakly identified (identification statistic below ``kappa_n``); unchanged otherwise."""
+    K, m, p, C = spec.n_modes, spec.n_nonlinear, spec.n_linear, len(names)
+    n_valid = int(fit.zmask.sum())
+    kap = kappa(n_valid)
+    stats = []
+    for r in range(spec.n_real):
+        i = 2 * K + r
+        idx = [m + c * p + i for c in range(C)]
+        stats.append(identification_statistic(L[i, :], cov[np.ix_(idx, idx)]))
+    weak = weak_terms(theta[2 * K:], stats, kap, fit.Zw.shape[0] * dt)
+    if not K or not weak:
+        return cov
+    n_params = spec.n_parameters(C)
+    s2 = fit.sol.cost / (n_valid * C - n_params) * inflation
+    factors, rates = mode_interval_factors(theta, fit.Zw, fit.zmask, dt, spec, s2, weak)
+    if np.all(factors <= 1.0):
+        return cov
+    scale = np.ones(cov.shape[0])
+    scale[0:2 * K:2], scale[1:2 * K:2] = factors[:, 0], factors[:, 1]
+    terms = ", ".join(f"lambda = {theta[2 * K + r]:.4g} 1/s (A = {stats[r]:.2f})" for r in weak)
+    widened = "; ".join(f"mode {k + 1} decay rate x{factors[k, 0]:.2f}, frequency x{factors[k, 1]:.2f}"
+                        for k in range(K))
+    span = f" ({min(rates):.3g} to {max(rates):.3g} 1/s)" if rates else ""
+    notes.append(f"weakly identified real term(s) {terms}, below kappa_n = sqrt(ln n) = {kap:.2f}: the modes' "
+                 f"intervals are the union over the {len(rates)} held rates the data do not reject{span} "
+                 f"(Andrews & Cheng 2012; ttw_core.fitting.weakid); standard errors widened: {widened}")
+    return cov * np.outer(scale, scale)
+
+
 def _order_selection(spec, candidates, method, singular_values, search_note) -> OrderSelection:
     sv = singular_values
     sv_norm = tuple(float(v) for v in (sv / sv[0] if sv.size and sv[0] > 0 else sv)[:12])
@@ -218,8 +255,10 @@ def _order_selection(spec, candidates, method, singular_values, search_note) -> 
 
 
 def assemble_result(fit: Solved, Y, valid, t, dt, names, units, candidates, method, singular_values,
-                    win_method, lags, alpha, meta, notes, search_note: str = "") -> FitResult:
-    """The FitResult of ``fit`` on the record ``Y`` (n, C) [channel units] at times ``t`` [s]."""
+                    win_method, lags, alpha, meta, notes, search_note: str = "",
+                    robust_intervals: bool = True) -> FitResult:
+    """The FitResult of ``fit`` on the record ``Y`` (n, C) [channel units] at times ``t`` [s]; with
+    ``robust_intervals`` the modes' standard errors hold when a real term is weakly identified (:mod:`.weakid`)."""
     spec, sol = fit.spec, fit.sol
     n = Y.shape[0]
     T = n * dt
@@ -228,6 +267,9 @@ def assemble_result(fit: Solved, Y, valid, t, dt, names, units, candidates, meth
     L, cov = _covariance(fit, theta, Lw, Y, valid, dt)
     whiteness, inflation = _whiteness(fit, names, lags, alpha, notes)
     cov = cov * inflation
+    cov_wald = cov
+    if robust_intervals and fit.valid and spec.n_modes and spec.n_real:
+        cov = _weak_identification(fit, theta, L, cov, spec, names, dt, inflation, notes)
     m = spec.n_nonlinear
     fitted = dot(design_matrix(theta, spec, n, dt), L)
     resid = np.where(valid[:, None], Y - fitted, np.nan)
@@ -236,7 +278,7 @@ def assemble_result(fit: Solved, Y, valid, t, dt, names, units, candidates, meth
     tss_c = np.sum((Yv - Yv.mean(axis=0)) ** 2, axis=0)
     r2_c = np.where(tss_c > 0, 1.0 - rss_c / np.where(tss_c > 0, tss_c, 1.0), np.where(rss_c == 0, 1.0, np.nan))
     rms_c = np.sqrt(rss_c / max(len(rv), 1))
-    modes = _modes(theta, L, cov, spec, names, T, dt, fit.valid, notes)
+    modes = _modes(theta, L, cov, spec, names, T, dt, fit.valid, notes, cov_wald)
     reals = _real_terms(theta, L, cov, spec, names, T, fit.valid)
     offset, offset_se = _baseline(L, cov, spec, names, 0)
     drift, drift_se = _baseline(L, cov, spec, names, 1)

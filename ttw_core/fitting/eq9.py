@@ -66,7 +66,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
               n_real: int | None = None, baseline: str = "offset", window=None, max_modes: int = DEFAULT_MAX_MODES,
               max_real: int = DEFAULT_MAX_REAL, noise_model: str = "ar", lags: int = DEFAULT_LAGS,
               alpha: float = DEFAULT_ALPHA, search_rate_hz: float | None = None,
-              quantisation_correction: bool = True, real_terms: str = "bic") -> FitResult:
+              quantisation_correction: bool = True, real_terms: str = "bic",
+              robust_intervals: bool = True) -> FitResult:
     """Fit Eq. 9 (K damped modes + R real terms + baseline) to a free decay.
 
     Parameters
@@ -107,6 +108,13 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
         uniform grid (an ADC) with noise below one step are refitted on the readings
         less their mean quantisation bias (:func:`_debias_quantisation`,
         :mod:`.quantisation`), and a note says so.
+    robust_intervals : when True (default), a real term the data barely show (its
+        amplitudes' Wald statistic below ``sqrt(ln n)``) widens the modes' standard
+        errors to the union of their intervals over the rates the data do not reject
+        (:mod:`.weakid`, Andrews & Cheng 2012), and a note says so; False keeps the
+        Wald standard errors at the estimate. The "not resolved" rule reads the
+        Wald errors either way (whether the data show a mode is a matter of their
+        information about it; how well its value is known, of the reported errors).
 
     Returns
     -------
@@ -167,6 +175,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     propagated by the delta method: under the AR noise model they hold for
     coloured noise. When the (prewhitened) residual still fails Ljung-Box, the
     covariance is multiplied by ``N / N_eff`` of that residual, and a note says so.
+    When a real term is weakly identified, the modes' standard errors are those of
+    the union interval of :mod:`.weakid` (``robust_intervals``).
     **Whiteness:** Ljung-Box on each channel's (prewhitened)
     residual with h lags: white when every ``p >= alpha / C``. Not white means
     the model does not explain the data (unmodelled dynamics, nonlinear
@@ -222,7 +232,8 @@ def fit_decay(signal_or_log, *, time_s=None, channels: Sequence[str] | None = No
     if n_real is None and real_terms == "all_valid":
         search_note += ", R then raised to every real term with a valid fit (real_terms='all_valid')"
     res = assemble_result(fit, Y_fit, valid, t, dt, names, units, order_candidates(found.done), method,
-                          starts.pencil.singular_values, win_method, lags, alpha, meta, notes, search_note)
+                          starts.pencil.singular_values, win_method, lags, alpha, meta, notes, search_note,
+                          robust_intervals)
     if Y_fit is not Y:
         res = dataclasses.replace(res, observed=Y, residual=np.where(valid[:, None], Y - res.fitted_signal, np.nan))
     return res

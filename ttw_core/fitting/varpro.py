@@ -93,12 +93,15 @@ def _project(Phi: np.ndarray, Y: np.ndarray):
     return gs, L, Y - dot(Phi, L)
 
 
-def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask: np.ndarray | None = None):
+def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask: np.ndarray | None = None,
+             fixed: np.ndarray | None = None):
     """(cost, solver, L, residual, Phi) at theta, or None when infeasible/rank deficient.
 
     ``mask`` (n,) of 0/1 drops rows (dropouts): their basis rows are zeroed, and
     Y must be zero there. A damped frequency at or above the Nyquist frequency
-    ``pi / dt`` is infeasible (it would alias onto a lower one).
+    ``pi / dt`` is infeasible (it would alias onto a lower one). ``fixed`` (n, q):
+    basis columns with no nonlinear parameter (a real term whose rate is held),
+    appended after the baseline; their coefficients are the last q rows of L.
     """
     n = Y.shape[0]
     if not exponent_ok(theta, spec, n * dt):
@@ -106,6 +109,8 @@ def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask:
     if spec.n_modes and np.max(theta[1:2 * spec.n_modes:2]) >= np.pi / dt:
         return None
     Phi = design_matrix(theta, spec, n, dt)
+    if fixed is not None:
+        Phi = np.column_stack([Phi, fixed])
     if mask is not None:
         Phi = Phi * mask[:, None]
     if not np.all(np.isfinite(Phi)):
@@ -119,7 +124,7 @@ def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask:
 
 def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
           max_iter: int = 60, ftol: float = 1e-12, xtol: float = 1e-9,
-          mask: np.ndarray | None = None) -> VarproSolution | None:
+          mask: np.ndarray | None = None, fixed: np.ndarray | None = None) -> VarproSolution | None:
     """Fit theta by variable projection from ``theta0``.
 
     Parameters
@@ -130,6 +135,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     theta0 : (2K + R,) starting point (``omega_k > 0``).
     max_iter : cap on LM iterations.
     mask : (n,) 0/1 row weights (0 = dropout; Y must be 0 there), or None.
+    fixed : (n, q) basis columns without a nonlinear parameter (:func:`evaluate`), or None.
     ftol, xtol : stop when the relative cost reduction is below ``ftol`` or the
         largest step is below ``xtol (|theta| + 1/T)``.
 
@@ -142,7 +148,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     theta = np.asarray(theta0, dtype=float).copy()
     tau = np.arange(n) * dt
     duration = n * dt
-    cur = evaluate(theta, Y, dt, spec, mask)
+    cur = evaluate(theta, Y, dt, spec, mask, fixed)
     if cur is None:
         return None
     cost, gs, L, Res, Phi = cur
@@ -191,7 +197,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
             trial = theta + step
             # omega -> |omega|: the sign flip is absorbed by the sine coefficient.
             trial[1:2 * spec.n_modes:2] = np.abs(trial[1:2 * spec.n_modes:2])
-            new = evaluate(trial, Y, dt, spec, mask)
+            new = evaluate(trial, Y, dt, spec, mask, fixed)
             if new is not None and new[0] <= cost:
                 accepted = True
                 break
@@ -224,6 +230,33 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
             newton_decrement(H, g, dH) <= STALL_CHI2 * s2_of(cost):
         converged = True      # creeping along a flat direction at the cap
     return VarproSolution(theta, L, Res, cost, it, converged, collapsed)
+
+
+def theta_covariance(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, residual_variance: float,
+                     mask: np.ndarray | None = None, fixed: np.ndarray | None = None) -> np.ndarray | None:
+    """Covariance of the nonlinear parameters alone, ``s^2 (J^T J)^-1`` with Kaufman's projected Jacobian.
+
+    The theta block of :func:`full_covariance` (the linear coefficients eliminated: the
+    Schur complement of the Fisher information), here also with ``fixed`` columns.
+    None when theta is infeasible or the information is singular.
+    """
+    ev = evaluate(theta, Y, dt, spec, mask, fixed)
+    if ev is None:
+        return None
+    _, gs, L, _, Phi = ev
+    n, C = Y.shape
+    m = spec.n_nonlinear
+    D = model_derivatives(Phi, L, spec, np.arange(n) * dt).reshape(n, m * C)
+    D = D - dot(Phi, gs.solve(tdot(Phi, D)))
+    J = D.reshape(n, m, C).transpose(0, 2, 1).reshape(n * C, m)
+    H = tdot(J, J)
+    scale = np.sqrt(np.diag(H))
+    if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+        return None
+    w, V = sla.eigh(H / np.outer(scale, scale), driver="ev", check_finite=False)
+    if not w[0] > 1e-13 * w[-1]:
+        return None
+    return residual_variance * ((V / w) @ V.T) / np.outer(scale, scale)
 
 
 def newton_decrement(H: np.ndarray, g: np.ndarray, dH: np.ndarray) -> float:

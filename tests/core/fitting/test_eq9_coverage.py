@@ -115,34 +115,18 @@ def test_realistic_logs_95_percent_intervals_small(noise):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("noise", [
-    # Measured 2026-12-25 over 200 logs (frequency / decay rate), with Nielsen's damping update of the least squares
-    # (ttw_core.fitting.varpro): weave 96 / 95 %, wobble 91.5 / 94 %.
-    # Measured 2026-12-15 over 200 logs (frequency / decay rate), after the stall rule of the least squares
-    # (ttw_core.fitting.varpro.STALL_CHI2): weave 95.5 / 94.5 %, wobble 91.5 / 94 %; before it 94.5 / 93.5 %,
-    # 90.5 / 93.5 %. Before the ADC-aware noise level (ttw_core.fitting.window.noise_sigma) 93 / 87.5 %, 90 / 92 %:
-    # the plain MAD of the second differences was a whole number of steps (0.61 on most logs, 0 on some), which cut
-    # windows short and gave a channel 1000 times its weight in the order search.
+    # Measured 2026-12-25 (fourth session) over these 200 logs (frequency / decay rate), with the intervals robust
+    # to a weakly identified real term (ttw_core.fitting.weakid; widened on 12 % of the logs): weave 96.5 / 95.5 %,
+    # wobble 93 / 95 %. Before it (Wald intervals at the estimate): weave 96 / 95 %, wobble 91.5 / 94 %.
     "white",
-    pytest.param("ar1", marks=pytest.mark.xfail(
-        strict=True, reason="target 90-98 % not met on the realistic generator; measured 2026-12-15 over 200 logs "
-                            "after the stall rule (frequency / decay rate): weave 90 / 90 %, wobble 92 / 84.5 %; "
-                            "2026-12-25 with Nielsen's damping update: weave 90 / 89.5 %, wobble 93.5 / 85.5 % "
-                            "(before it 88.5 / 89.5, 93.5 / 83.5 %; with the BIC's real terms 79.5 / 85.5, "
-                            "90.5 / 70 %: the omitted fast real root, test_eq9_real_terms.py). Not the ADC: "
-                            "unquantised, with the true order and window (60 logs), the wobble decay rate's "
-                            "z-scores have mean -0.34 and sd 1.21. Not the interval's shape: profile-likelihood "
-                            "intervals (100 logs) are 1.00-1.01 times as wide as the Wald ones and cover no better. "
-                            "Seeds 0-99: R = 1 on 29 logs (the fast root left out; wobble decay mean z -1.25), "
-                            "R = 2 on 71 (z sd 1.41; the second, slow real term nearly collinear with the drift). "
-                            "2026-12-25, second session, with the true order (K = 2, R = 2) and the automatic "
-                            "window: decay-rate z sd weave 1.27 / wobble 1.35 (100 logs); unquantised 1.11 / 1.29 "
-                            "(60); unquantised with the true AR coefficient 1.03 / 1.18 (80); white noise at 2 and "
-                            "4 times the level, unquantised: wobble 1.28 / 1.15, coverage 88 % (100 each): a "
-                            "low-information effect, not one of the AR model. The fast real term (truth 31.1 1/s) "
-                            "has a median relative SE of 0.89; where its rate ends more than 2 SE from the truth "
-                            "(31 % of fits) the wobble decay z sd is 1.71, elsewhere 0.99. A multi-start over the "
-                            "real rates (6 starts each, 41 logs) lowers the optimum on 10 logs and covers no "
-                            "better (95.1 -> 92.7 %)")),
+    # Measured 2026-12-25 (fourth session) over these 200 logs, robust intervals (widened on 91 % of the logs):
+    # weave 95 / 95 %, wobble 96.5 / 92 % (95.5 / 97.5 % and 96.5 / 92 % with a first grid that also held rates
+    # below the modes' envelopes). With the Wald intervals at the estimate the target was not met:
+    # weave 90 / 89.5 %, wobble 93.5 / 85.5 % (a strict xfail until then). Where the fit lost the fast real root
+    # (31.1 1/s) the Wald wobble decay-rate intervals covered 77 % (z mean -0.6 to -0.9): a fit that lands
+    # anywhere along the flat direction of a weakly identified rate. Still short: the 10 fits that hold no real term
+    # in the fast band and none weak (one slow term, the fast root left out): wobble 70 / 60 %.
+    "ar1",
 ])
 def test_realistic_logs_95_percent_intervals_200_seeds(noise):
     cover = _realistic_coverage(200, noise)

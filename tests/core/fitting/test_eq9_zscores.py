@@ -47,7 +47,10 @@ def test_pole_zscores_are_standard_normal_on_coloured_noise():
     """AR(1) noise, rho = 0.9. Measured 2026-12-15 (30 logs, seed 707) with every valid real term kept
     (``real_terms="all_valid"``): 120 z-scores, sd 1.31, 2.5 % beyond 3 (max 3.3), mean -0.09; sd 1.29 after the
     ADC-aware noise level; with the BIC's real terms it was sd 1.53, 4.2 % beyond 3 (max 4.7). 2026-12-25, with
-    Nielsen's damping update of the least squares: 120 z-scores, sd 1.25, 1.7 % beyond 3 (max 3.3), mean -0.11."""
+    Nielsen's damping update of the least squares: 120 z-scores, sd 1.25, 1.7 % beyond 3 (max 3.3), mean -0.11.
+    2026-12-25 (fourth session), with the intervals robust to a weakly identified real term
+    (ttw_core.fitting.weakid): 114 z-scores (three modes fewer resolved), sd 0.98, none beyond 3 (max 2.5),
+    mean -0.08."""
     _standard_normal("ar1")
 
 
@@ -60,5 +63,7 @@ def test_pole_zscores_are_standard_normal_on_white_noise():
     z-scores, sd 1.10, one beyond 3 (0.8 %), mean -0.01: ``ttw_ct46_77`` fits again (K = 2, R = 1), and its weave
     decay rate is 2.70 +- 0.05 1/s against the truth's 2.96 (z = -5.3, 8.7 % off, inside the 20 % of the
     realistic-log test): its channels' noise is 0.21 and 0.26 ADC steps, below the 0.3 steps under which the
-    quantisation correction cannot undo the rounding (README, "The noise level of an ADC's readings")."""
+    quantisation correction cannot undo the rounding (README, "The noise level of an ADC's readings").
+    2026-12-25 (fourth session), robust intervals: 120 z-scores, sd 1.06, the same one beyond 3 (max 5.3; that
+    log's fast term is strongly identified, so its interval is the Wald one), mean -0.03."""
     _standard_normal("white")

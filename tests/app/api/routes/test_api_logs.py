@@ -137,6 +137,34 @@ def test_fit_without_body_and_invalid_options(client, synthetic_log_csv):
     assert client.post(f"{LOGS}/999/fit", json={}).status_code == 404
 
 
+def test_fit_errors_robust_to_a_weak_real_term_unless_asked_for_wald(client):
+    """A record whose fast real term (30 1/s) is about a third of the noise: the default fit widens the modes'
+    errors and says why; ``robust_intervals: false`` answers the Wald errors at the estimate (ttw_core.fitting.weakid)."""
+    import math
+
+    import numpy as np
+
+    from ttw_core.io import TrackLog, write_csv
+
+    t = np.arange(3000) * 1e-3
+    y = (0.02 * np.exp(-2.0 * t) * np.cos(2 * math.pi * 1.4 * t + 0.4)
+         + 0.015 * np.exp(-13.0 * t) * np.cos(2 * math.pi * 6.2 * t - 1.1) + 1.5e-4 * np.exp(-30.0 * t) + 0.003
+         + np.random.default_rng(3).normal(0.0, 4e-4, t.size))
+    text = write_csv(TrackLog(t, {"steer_angle": y}, 70 / 3.6, None, "", "faint fast root"))
+    lid = _upload(client, text.encode(), speed_kmh=70).json()["id"]
+    body = {"n_modes": 2, "n_real": 1, "baseline": "offset", "window": {"start_s": 0.0, "stop_s": 2.999}}
+    robust = client.post(f"{LOGS}/{lid}/fit", json=body).json()
+    wald = client.post(f"{LOGS}/{lid}/fit", json={**body, "robust_intervals": False}).json()
+    assert any("weakly identified" in n for n in robust["notes"])
+    assert not any("weakly identified" in n for n in wald["notes"])
+    pairs = list(zip(robust["modes"], wald["modes"]))
+    assert all(a["frequency_hz"] == b["frequency_hz"] for a, b in pairs)
+    assert all(a["decay_rate_per_s_se"] >= b["decay_rate_per_s_se"] for a, b in pairs)
+    assert any(a["decay_rate_per_s_se"] > 1.05 * b["decay_rate_per_s_se"] for a, b in pairs)
+    assert_422_at(client.post(f"{LOGS}/{lid}/fit", json={**body, "robust_intervals": "sometimes"}), "body",
+                  "robust_intervals")
+
+
 def test_fit_of_a_long_log_becomes_a_job(make_client, synthetic_log_csv):
     from helpers import wait_for_job
 
