@@ -146,6 +146,7 @@ def mode_interval_factors(theta: np.ndarray, Zw: np.ndarray, zmask: np.ndarray, 
     """
     K, R = spec.n_modes, spec.n_real
     factors = np.ones((K, 2))
+    # The Wald covariance by the same formula as the conditional ones, so that the factors compare like with like.
     base = varpro.theta_covariance(theta, Zw, dt, spec, residual_variance, zmask)
     if base is None or not K or not weak:
         return factors, []
