@@ -93,6 +93,19 @@ def _project(Phi: np.ndarray, Y: np.ndarray):
     return gs, L, Y - dot(Phi, L)
 
 
+def _projected_jacobian(Phi: np.ndarray, L: np.ndarray, gs: GramSolver, spec: ModelSpec,
+                        tau: np.ndarray) -> np.ndarray:
+    """Kaufman's Jacobian of the projected residual, ``-P_perp (dPhi/dtheta) L``, as (n C, m).
+
+    ``tau`` (n,) sample times from the window start [s]; ``gs`` solves Phi^T Phi.
+    """
+    n, C = Phi.shape[0], L.shape[1]
+    m = spec.n_nonlinear
+    D = model_derivatives(Phi, L, spec, tau).reshape(n, m * C)   # (n, m, C) flattened
+    D = D - dot(Phi, gs.solve(tdot(Phi, D)))                    # P_perp dPhi L
+    return -D.reshape(n, m, C).transpose(0, 2, 1).reshape(n * C, m)
+
+
 def evaluate(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpec, mask: np.ndarray | None = None,
              fixed: np.ndarray | None = None):
     """(cost, solver, L, residual, Phi) at theta, or None when infeasible/rank deficient.
@@ -169,10 +182,7 @@ def solve(Y: np.ndarray, dt: float, spec: ModelSpec, theta0: np.ndarray, *,
     gains: list[float] = []
     it = 0
     for it in range(1, max_iter + 1):
-        D = model_derivatives(Phi, L, spec, tau)                 # (n, m, C)
-        D2 = D.reshape(n, m * C)
-        D2 = D2 - dot(Phi, gs.solve(tdot(Phi, D2)))              # P_perp dPhi L
-        J = -D2.reshape(n, m, C).transpose(0, 2, 1).reshape(n * C, m)
+        J = _projected_jacobian(Phi, L, gs, spec, tau)
         r = Res.reshape(n * C)
         g = tdot(J, r)
         H = tdot(J, J)
@@ -244,11 +254,7 @@ def theta_covariance(theta: np.ndarray, Y: np.ndarray, dt: float, spec: ModelSpe
     if ev is None:
         return None
     _, gs, L, _, Phi = ev
-    n, C = Y.shape
-    m = spec.n_nonlinear
-    D = model_derivatives(Phi, L, spec, np.arange(n) * dt).reshape(n, m * C)
-    D = D - dot(Phi, gs.solve(tdot(Phi, D)))
-    J = D.reshape(n, m, C).transpose(0, 2, 1).reshape(n * C, m)
+    J = _projected_jacobian(Phi, L, gs, spec, np.arange(Y.shape[0]) * dt)
     H = tdot(J, J)
     scale = np.sqrt(np.diag(H))
     if not np.all(np.isfinite(scale)) or np.any(scale <= 0):

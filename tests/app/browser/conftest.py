@@ -6,9 +6,10 @@
 * ``browser``: Debian's ``/usr/bin/chromium`` (``TTW_CHROMIUM`` overrides) driven by playwright; the
   tests skip, saying why, when it or playwright is missing (CI installs both).
 * ``page``: a fresh 1280x800 context per test; uncaught page errors fail the test.
-* ``shot(page, name)``: a screenshot; the README's pictures in ``docs/screenshots/<name>.png`` only when
-  ``TTW_WRITE_SCREENSHOTS=1`` (``python scripts/screenshots.py``), otherwise in a temporary folder, so a test
-  run never modifies tracked files (``TTW_SCREENSHOT_DIR`` overrides both).
+* ``shot(page, name)``: a screenshot, taken only when asked: the README's pictures in
+  ``docs/screenshots/<name>.png`` with ``TTW_WRITE_SCREENSHOTS=1`` (``python scripts/screenshots.py``), or in
+  ``TTW_SCREENSHOT_DIR``; otherwise none, so a test run neither modifies tracked files nor leaves pictures in
+  the temporary folder.
 """
 
 from __future__ import annotations
@@ -34,8 +35,7 @@ if os.environ.get("TTW_SCREENSHOT_DIR"):
 elif os.environ.get("TTW_WRITE_SCREENSHOTS") == "1":
     SCREENSHOTS = ROOT / "docs" / "screenshots"
 else:
-    import tempfile
-    SCREENSHOTS = Path(tempfile.gettempdir()) / f"ttw-screenshots-{os.getpid()}"
+    SCREENSHOTS = None
 CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 VIEWPORT = {"width": 1280, "height": 800}
@@ -215,8 +215,10 @@ class Dashboard:
     def text(self, selector: str) -> str:
         return self.page.inner_text(selector)
 
-    def shot(self, name: str) -> Path:
-        """A screenshot of the viewport as ``<name>.png`` in :data:`SCREENSHOTS`."""
+    def shot(self, name: str) -> Path | None:
+        """A screenshot of the viewport as ``<name>.png`` in :data:`SCREENSHOTS` (None when none was asked for)."""
+        if SCREENSHOTS is None:
+            return None
         SCREENSHOTS.mkdir(parents=True, exist_ok=True)
         path = SCREENSHOTS / f"{name}.png"
         self.page.wait_for_timeout(400)  # let plotly finish drawing

@@ -93,7 +93,10 @@ def _wait_workers(dask_client_, n: int = 2, timeout_s: float = 60.0) -> None:
     dask_client_.wait_for_workers(n, timeout=timeout_s)
 
 
+@pytest.mark.slow
 def test_a_diagnosis_through_the_rest_api_runs_on_the_cluster(dask_client, cluster):
+    """Slow set; the default run checks the same (a diagnosis through the REST API, on a worker of the
+    cluster, stored like one run locally) on the job that survives its worker's death, below."""
     _, dc = cluster
     job_id = _diagnosis(dask_client, n_logs=3)
     worker = _worker_running(dc, f"ttw-job-{job_id}")
@@ -151,6 +154,10 @@ def test_a_job_survives_the_death_of_its_worker(dask_client, cluster):
     # the second attempt restarted the job (its start time is after the kill)
     from datetime import datetime
     assert datetime.fromisoformat(job["started_at"].replace("Z", "+00:00")).timestamp() > killed_at - 0.5, job
+    # and its result is the diagnosis asked for, stored and cached like one run locally
+    result = job["result"]
+    assert result["verdict"] and [c["name"] for c in result["candidates"]] == ["steer_damping_Nms_per_rad"]
+    assert dask_client.get(f"{API}/diagnoses/{result['id']}").status_code == 200
     _wait_workers(dc)
 
 

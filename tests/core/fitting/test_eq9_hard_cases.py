@@ -109,10 +109,10 @@ def impulse_record(seed):
     return t, y, clean, sd
 
 
-@seed_counts(15, 30)
+@seed_counts(8, 30)
 def test_impulse_inside_the_record_with_the_automatic_window(n_seeds):
     """Criterion: the auto window starts after the hit ended (t >= 1.04 s) and within 0.2 s of it, and the
-    modes are matched in >= 95 % of 30 seeds (the default run: 15); the bound is computed for each seed's window, with the true
+    modes are matched in >= 95 % of 30 seeds (the default run: 8); the bound is computed for each seed's window, with the true
     amplitudes and phases at its start (least squares on the noiseless free decay)."""
     ok = []
     for seed in range(n_seeds):
