@@ -656,7 +656,7 @@ TRACKING_CLEAN_SPLIT_REFINE = 2
 #: The extra levels are spent only while the two are not apart.
 TRACKING_MAX_SPLIT_REFINE = 24
 #: Largest step [m/s] of the internal grid: coarser user grids are filled with multiples of
-#: it. Finer steps are not filled: only doubtful steps are bisected (issue 15: a blanket
+#: it. Finer steps are not filled: only doubtful steps are bisected (a blanket
 #: 0.25 m/s grid cost 63 extra decompositions on the paper's 1 km/h sweep).
 TRACKING_MAX_STEP_MPS = 1.0
 

@@ -1,4 +1,4 @@
-"""Compare a vehicle model with track-test logs (issue: the validation loop, step 1).
+"""Compare a vehicle model with track-test logs (the validation loop, step 1).
 
 For every log the same test is simulated at the log's speed; the unmeasured
 torque pulse (and optionally named calibration parameters, jointly over all

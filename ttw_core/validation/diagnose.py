@@ -1,4 +1,4 @@
-"""Diagnose what a model is missing (issue: the validation loop, step 3).
+"""Diagnose what a model is missing (the validation loop, step 3).
 
 Every candidate - each applicable physical effect from the effects registry,
 a recalibration of each named existing parameter, and, when asked for, a move

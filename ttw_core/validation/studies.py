@@ -1,4 +1,4 @@
-"""Synthetic validation studies with a hidden effect (issue: the validation loop, step 5).
+"""Synthetic validation studies with a hidden effect (the validation loop, step 5).
 
 Each study is a set of track-test logs made by a *truth* model that contains
 something the vehicle under test lacks: an effect, a wrong parameter, or nothing
