@@ -27,6 +27,25 @@ def wait_for_job(client, url: str, timeout_s: float = 30.0) -> dict[str, Any]:
         time.sleep(0.02)
 
 
+def upload_study(client, name: str) -> tuple[int, list[int]]:
+    """Create a vehicle of shipped study ``name``'s preset and upload its CSV files through POST /logs (the
+    generic path); (vehicle id, log ids)."""
+    from ttw_core.validation.studies import DATA_DIR, load_study_meta
+
+    meta = load_study_meta(name)
+    r = client.post(f"{API}/vehicles", json={"name": f"vehicle for {name}", "preset": meta["preset"]})
+    assert r.status_code == 201, r.text
+    vid = r.json()["id"]
+    ids = []
+    for f in meta["logs"]:
+        path = DATA_DIR / name / f["file"]
+        r = client.post(f"{API}/logs", files={"file": (path.name, path.read_bytes(), "text/csv")},
+                        data={"speed_kmh": str(f["speed_kmh"]), "vehicle_id": str(vid)})
+        assert r.status_code == 201, r.text
+        ids.append(r.json()["id"])
+    return vid, ids
+
+
 def assert_422_at(response, *loc: Any) -> dict[str, Any]:
     """The response is a 422 with an error at ``loc`` (a prefix of its ``loc``)."""
     assert response.status_code == 422, response.text

@@ -6,25 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from helpers import API, assert_422_at, wait_for_job
-
-
-def _upload_study(client, name: str, preset: str = "ttw_ct29") -> tuple[int, list[int]]:
-    """Create a vehicle and upload a shipped study's CSV files through POST /logs (the generic path)."""
-    from ttw_core.validation.studies import DATA_DIR, load_study_meta
-
-    meta = load_study_meta(name)
-    r = client.post(f"{API}/vehicles", json={"name": f"vehicle for {name}", "preset": meta["preset"]})
-    assert r.status_code == 201, r.text
-    vid = r.json()["id"]
-    ids = []
-    for f in meta["logs"]:
-        path = DATA_DIR / name / f["file"]
-        r = client.post(f"{API}/logs", files={"file": (path.name, path.read_bytes(), "text/csv")},
-                        data={"speed_kmh": str(f["speed_kmh"]), "vehicle_id": str(vid)})
-        assert r.status_code == 201, r.text
-        ids.append(r.json()["id"])
-    return vid, ids
+from helpers import API, assert_422_at, upload_study, wait_for_job
 
 
 def test_effects_catalogue(client):
@@ -101,7 +83,7 @@ def test_recalibration_loop_end_to_end(client):
     """Logs from a truth with another steering damping: compare, diagnose (job), accept,
     and watch the error fall in the history. The diagnosis tries the truth against one declared
     parameter (every declared one, with every effect, is the slow set's full diagnosis of this study)."""
-    vid, log_ids = _upload_study(client, "steer_damping_mismatch")
+    vid, log_ids = upload_study(client, "steer_damping_mismatch")
     cmp0 = client.post(f"{API}/comparisons", json={"vehicle_id": vid})
     assert cmp0.status_code == 201, cmp0.text
     before = cmp0.json()["total_error"]

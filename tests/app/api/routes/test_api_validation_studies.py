@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import pytest
 
-from helpers import API, wait_for_job
-from test_api_validation import _upload_study
+from helpers import API, upload_study, wait_for_job
 
 from ttw_core.validation.studies import available_studies, load_study_meta
 
@@ -46,7 +45,7 @@ def _full_request(meta: dict) -> dict:
 
 def _run(client, name: str, reduced: bool) -> None:
     meta = load_study_meta(name)
-    vid, _ = _upload_study(client, name)
+    vid, _ = upload_study(client, name)
     body = {"vehicle_id": vid, **(LOOP[name] if reduced else _full_request(meta))}
     r = client.post(f"{API}/diagnoses", json=body)
     assert r.status_code == 202, r.text
